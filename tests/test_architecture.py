@@ -36,6 +36,7 @@ LAYERS: list[tuple[int, tuple[str, ...]]] = [
             "erik.inputs",
             "erik.interface",
             "erik.random_rig",
+            "erik.rig_model",
             "erik.samples",
         ),
     ),
