@@ -37,6 +37,7 @@ LAYERS: list[tuple[int, tuple[str, ...]]] = [
             "erik.interface",
             "erik.random_rig",
             "erik.rig_model",
+            "erik.rig_draft",
             "erik.samples",
         ),
     ),
