@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test lint bench blender-addon
+.PHONY: setup demo test lint bench bench-peers peers-venv blender-addon
 
 setup: $(VENV)/.installed
 
@@ -31,6 +31,21 @@ lint: setup
 
 bench: setup
 	$(BIN)/python benchmarks/solve_speed.py
+
+# ERIK beside mink and roboticstoolbox on the same samples (benchmarks/peer_ik.py). The
+# peers need numpy >= 2, erik's venv pins numpy < 2 (bpy): they get their own venv.
+PEERS ?= .venv-peers
+peers-venv: $(PEERS)/.installed
+
+$(PEERS)/.installed:
+	$(PYTHON) -m venv $(PEERS)
+	$(PEERS)/bin/python -m pip install -q "mink==1.3.0" "mujoco==4.0.1" "roboticstoolbox-python==1.5.0"
+	touch $@
+
+bench-peers: setup peers-venv
+	$(BIN)/python benchmarks/peer_ik.py erik --samples 200 --out runs/peers.npz
+	$(PEERS)/bin/python benchmarks/peer_ik.py peers --data runs/peers.npz
+	$(PEERS)/bin/python benchmarks/peer_ik.py report --data runs/peers.npz
 
 # the Blender extension zip (docs/blender.md): dist/erik_ik-<version>.zip
 blender-addon: setup
