@@ -425,5 +425,7 @@ def test_published_arm_hand_computed_poses():
     np.testing.assert_allclose(p, [0.0, 0.0, 1.306], atol=1e-12)
     assert _same_rotation(q, np.array([1.0, 0.0, 0.0, 0.0])) < 1e-12
     q, p = rig.forward(np.array([0.0, math.pi / 2, 0, 0, 0, 0, 0]))
-    np.testing.assert_allclose(p, [0.946, 0.0, 0.36 - 0.00043624], atol=1e-12)
+    np.testing.assert_allclose(
+        p, [0.946 - 0.00043624, 0.0, 0.36 - 0.00043624], atol=1e-12
+    )  # A2 sits at x = -0.00043624
     np.testing.assert_allclose(_matrix(q) @ [0, 0, 1], [1, 0, 0], atol=1e-12)  # the tool's +Z (aim) along +X
