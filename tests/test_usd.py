@@ -202,8 +202,10 @@ def test_not_a_chain_and_not_usd(tmp_path):
         usd.read_skeleton(path)
     junk = tmp_path / "junk.usda"
     junk.write_text('#usda 1.0\ndef Xform "x" {\n  float a = \n')
-    with pytest.raises(FileFormatError, match="junk.usda: not a readable USD file"):
+    # issue 13 item 8: file:line:column and the parser's own message, no OpenUSD internals
+    with pytest.raises(FileFormatError, match=r"junk\.usda:3:3: not a readable USD file: Expected \} at") as e:
         usd.read_skeleton(junk)
+    assert "pxrInternal" not in str(e.value) and "\n" not in str(e.value)
     with pytest.raises(FileFormatError, match="no such file"):
         usd.read_skeleton(tmp_path / "absent.usda")
 

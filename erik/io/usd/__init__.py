@@ -5,6 +5,10 @@ The only package of erik's io layer that imports ``pxr``. Modules:
 - ``stage``: open, create and export stages; Gf quaternions and matrices.
 - ``rig``: ``UsdRig``, ``JointAnimation`` and the rest-offset maths (docs/conventions.md §7).
 - ``read`` / ``write``: skeletons, joint animations, posture libraries.
+- ``source``: ``read_usd_source`` / ``UsdSource``: UsdSkel as Blender, Maya and Houdini
+  write it (``skel``: float32 transforms and the chain; ``frames``: the skeleton's frame,
+  the zero rule, the animation samples; ``attrs``: prims and attributes).
+- ``write_source``: results written onto the user's own skeleton (``extras``: erik data).
 - ``tracks``: target tracks (a prim with a time-sampled transform).
 - ``validate``: OpenUSD's compliance checks.
 
@@ -37,6 +41,8 @@ except ImportError as _exc:  # pragma: no cover - depends on the environment
 
 from .read import read_joint_animation, read_library, read_rig, read_skeleton
 from .rig import AXIS_TOL, JointAnimation, UsdRig, angle_near, joint_angle, local_rotations, model_axes_segments
+from .skel import RIGID_TOL, choose_chain
+from .source import UsdRestWarning, UsdSource, guess_axis, read_usd_source
 from .stage import (
     FORMAT_VERSION,
     USD_SUFFIXES,
@@ -44,6 +50,7 @@ from .stage import (
     export_stage,
     new_stage,
     open_stage,
+    parse_error,
     quat_from_gf,
     quat_to_gf,
     rest_matrix,
@@ -57,9 +64,14 @@ from .write import define_animation, define_skeleton, write_joint_animation, wri
 __all__ = [
     "AXIS_TOL",
     "FORMAT_VERSION",
+    "RIGID_TOL",
     "USD_SUFFIXES",
     "JointAnimation",
+    "UsdRestWarning",
     "UsdRig",
+    "UsdSource",
+    "choose_chain",
+    "guess_axis",
     "angle_near",
     "check_compliance",
     "check_usd_suffix",
@@ -71,6 +83,7 @@ __all__ = [
     "model_axes_segments",
     "new_stage",
     "open_stage",
+    "parse_error",
     "quat_from_gf",
     "quat_to_gf",
     "read_joint_animation",
@@ -78,6 +91,7 @@ __all__ = [
     "read_rig",
     "read_skeleton",
     "read_targets_usd",
+    "read_usd_source",
     "rest_matrix",
     "tidy_matrix",
     "valid_token",

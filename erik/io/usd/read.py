@@ -10,73 +10,34 @@ import pathlib
 from typing import Any
 
 import numpy as np
-from pxr import UsdSkel
 
 from ..._types import FloatArray
 from ...errors import FileFormatError, SkeletonError
 from ...rotations import qnormalize
 from ...skeleton import Joint, Skeleton
+from .attrs import find_animation as _find_animation
+from .attrs import find_skeleton as _find_skeleton
+from .attrs import float_array as _array
+from .attrs import get_attr as _get
 from .rig import AXIS_TOL, JointAnimation, UsdRig, angle_near, joint_angle, model_axes_segments
+from .skel import rigid as _rigid
 from .stage import PathLike, open_stage, quat_from_gf
 
 
-def _find_skeleton(p: pathlib.Path, stage: Any, prim_path: str | None = None) -> Any:
-    if prim_path is not None:
-        prim = stage.GetPrimAtPath(str(prim_path))
-        if not prim or not prim.IsA(UsdSkel.Skeleton):
-            raise FileFormatError(p, f"prim {prim_path}", "is not a UsdSkel.Skeleton")
-        return UsdSkel.Skeleton(prim)
-    found = [UsdSkel.Skeleton(pr) for pr in stage.Traverse() if pr.IsA(UsdSkel.Skeleton)]
-    if not found:
-        raise FileFormatError(p, "", "no UsdSkel.Skeleton prim in the file")
-    with_erik = [s for s in found if s.GetPrim().HasAttribute("erik:axes")]
-    if len(with_erik) > 1:
-        where = ", ".join(str(s.GetPath()) for s in with_erik)
-        raise FileFormatError(p, "", f"several erik skeletons ({where}); choose one")
-    return (with_erik or found)[0]
+def _onto_user_rig(prim: Any) -> bool:
+    """A file erik wrote onto a user's skeleton (``erik:chain`` / ``erik:zeroRule``): read as a ``UsdSource``."""
+    return bool(prim.HasAttribute("erik:chain") or prim.HasAttribute("erik:zeroRule"))
 
 
-def _get(p: pathlib.Path, prim: Any, name: str, required: bool = True) -> tuple[Any, str]:
-    """``(value or None, where)`` of attribute ``name``; missing and ``required`` → FileFormatError."""
-    attr = prim.GetAttribute(name)
-    where = f"prim {prim.GetPath()}, attribute {name}"
-    if not attr or not attr.HasAuthoredValue():
-        if required:
-            raise FileFormatError(p, where, "missing (see docs/usd.md for the erik attributes)")
-        return None, where
-    return attr.Get(), where
+def _source_animation(path: PathLike, prim_path: str | None) -> JointAnimation:
+    from .source import read_usd_source
 
-
-def _array(p: pathlib.Path, value: Any, where: str, n: int, width: int | None = None) -> FloatArray:
-    """A USD array attribute as floats, shape (n,) or (n, width), every entry finite."""
+    src = read_usd_source(path, prim_path=prim_path)
     try:
-        a = np.array([tuple(v) for v in value] if width else list(value), dtype=np.float64)
-    except (TypeError, ValueError):
-        raise FileFormatError(p, where, "not an array of numbers") from None
-    if len(a) != n:
-        raise FileFormatError(p, where, f"has {len(a)} entries, expected {n} (one per joint)")
-    if width and (a.ndim != 2 or a.shape[1] != width):
-        raise FileFormatError(p, where, f"entries must have {width} components")
-    bad = ~np.isfinite(a.reshape(n, -1)).all(axis=1)
-    if bad.any():
-        raise FileFormatError(p, f"{where}[{int(np.argmax(bad))}]", "is not finite")
-    return a
-
-
-def _rigid(p: pathlib.Path, m: Any, where: str) -> tuple[FloatArray, FloatArray]:
-    """Rotation (w, x, y, z), shape (4,), and translation, shape (3,), of a rest matrix, which must be rigid."""
-    r = np.array([[m[i][j] for j in range(3)] for i in range(3)], dtype=np.float64)
-    if not np.all(np.isfinite(np.array([[m[i][j] for j in range(4)] for i in range(4)]))):
-        raise FileFormatError(p, where, "matrix is not finite")
-    if not np.allclose(r @ r.T, np.eye(3), atol=1e-5) or np.linalg.det(r) < 0:
-        raise FileFormatError(
-            p, where, "is not a rigid transform (scale, shear or mirror); erik needs rotation + translation"
-        )
-    if any(abs(m[i][3] - (1.0 if i == 3 else 0.0)) > 1e-9 for i in range(4)):
-        raise FileFormatError(p, where, "has a projective part")
-    q = quat_from_gf(m.ExtractRotationQuat())
-    t = m.ExtractTranslation()
-    return np.array(qnormalize(q)), np.array([t[0], t[1], t[2]], dtype=np.float64)
+        rig = src.draft.complete()
+    except SkeletonError as exc:
+        raise FileFormatError(path, f"prim {src.prim_path}", str(exc)) from None
+    return src.read_animation(rig)
 
 
 def _chain_tokens(p: pathlib.Path, prim: Any) -> tuple[list[str], str]:
@@ -110,6 +71,10 @@ def read_rig(p: pathlib.Path, stage: Any, prim_path: str | None = None) -> UsdRi
     skel = _find_skeleton(p, stage, prim_path)
     prim = skel.GetPrim()
     spath = str(prim.GetPath())
+    if _onto_user_rig(prim):
+        rig = _source_animation(p, spath).rig
+        assert rig is not None
+        return rig
     tokens, _ = _chain_tokens(p, prim)
     n = len(tokens)
     names_v, _ = _get(p, prim, "jointNames", required=False)
@@ -172,19 +137,6 @@ def read_skeleton(path: PathLike, prim_path: str | None = None) -> Skeleton:
     return read_rig(p, stage, prim_path).skeleton
 
 
-def _find_animation(p: pathlib.Path, stage: Any, skel_prim: Any) -> Any:
-    binding = UsdSkel.BindingAPI(skel_prim)
-    rel = binding.GetAnimationSourceRel()
-    targets = rel.GetTargets() if rel else []
-    where = f"prim {skel_prim.GetPath()}, relationship skel:animationSource"
-    if not targets:
-        raise FileFormatError(p, where, "missing: the skeleton has no bound UsdSkel.Animation")
-    prim = stage.GetPrimAtPath(targets[0])
-    if not prim or not prim.IsA(UsdSkel.Animation):
-        raise FileFormatError(p, where, f"target {targets[0]} is not a UsdSkel.Animation")
-    return UsdSkel.Animation(prim)
-
-
 def _frame_angles(p: pathlib.Path, rig: UsdRig, rots: Any, order: list[int], where: str) -> FloatArray:
     """θ [rad], shape (n,), of one time sample of ``rotations`` (``order``: entry of each joint)."""
     sk = rig.skeleton
@@ -223,6 +175,8 @@ def read_joint_animation(path: PathLike, prim_path: str | None = None) -> JointA
         FileFormatError: naming the file, prim, attribute and time code at fault.
     """
     p, stage = open_stage(path)
+    if _onto_user_rig(_find_skeleton(p, stage, prim_path).GetPrim()):
+        return _source_animation(p, prim_path)
     rig = read_rig(p, stage, prim_path)
     sk = rig.skeleton
     anim = _find_animation(p, stage, stage.GetPrimAtPath(rig.prim_path))

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..._types import ArrayLike, FloatArray
+from ...rig_model import Rig, model_axes_segments
 from ...rotations import (
     Quat,
     qaa,
@@ -22,7 +24,6 @@ from ...rotations import (
     qdist,
     qfrom_array,
     qmul,
-    qrot,
     quat_from_axis_angle,
     quat_multiply,
     twist_angle,
@@ -30,6 +31,16 @@ from ...rotations import (
 )
 from ...skeleton import Skeleton
 from .stage import valid_token
+
+__all__ = [
+    "AXIS_TOL",
+    "JointAnimation",
+    "UsdRig",
+    "angle_near",
+    "joint_angle",
+    "local_rotations",
+    "model_axes_segments",
+]
 
 #: Rotation read from a file must be about the joint's axis within this quaternion
 #: distance (float32 storage of UsdSkel rotations, ~1e-7, leaves ample margin).
@@ -52,6 +63,10 @@ class UsdRig:
         rest_trans: t_k, each joint's rest translation in its parent's frame, shape (n, 3).
         local_axes: a_k, rotation axes in each joint's own rest frame (unit), shape (n, 3).
         end_local: The end-point's segment in the end joint's rest frame, shape (3,).
+        rig: The ``erik.rig_model.Rig`` it was made from (``from_rig``), or None.
+        source: The ``UsdSource`` of a foreign file (Blender, Maya, Houdini) it was read
+            from: ``write_joint_animation(..., rig=this)`` then writes onto that file's
+            skeleton (``write_joint_animation(..., source=...)``).
     """
 
     skeleton: Skeleton
@@ -61,6 +76,40 @@ class UsdRig:
     rest_trans: FloatArray
     local_axes: FloatArray
     end_local: FloatArray
+    rig: Rig | None = None
+    source: Any = None
+
+    @staticmethod
+    def from_rig(
+        rig: Rig, prim_path: str = "", joint_tokens: tuple[str, ...] | None = None, source: Any = None
+    ) -> UsdRig:
+        """The ``UsdRig`` of an ``erik.rig_model.Rig``: every field derived from it.
+
+        Args:
+            rig: The rig.
+            prim_path: Its Skeleton prim ("" when not from a file).
+            joint_tokens: Its joints' UsdSkel paths (default: a chain of valid identifiers of its names).
+            source: The ``UsdSource`` it was read from, if any.
+        """
+        if joint_tokens is None:
+            used: set[str] = set()
+            toks: list[str] = []
+            path = ""
+            for nm in rig.names:
+                path = f"{path}/{valid_token(nm, used)}" if path else valid_token(nm, used)
+                toks.append(path)
+            joint_tokens = tuple(toks)
+        return UsdRig(
+            rig.skeleton,
+            prim_path,
+            tuple(joint_tokens),
+            np.array(rig.rest_rotations),
+            np.array(rig.rest_translations),
+            np.array(rig.local_axes),
+            np.array(rig.end_segment),
+            rig,
+            source,
+        )
 
     @staticmethod
     def canonical(skeleton: Skeleton) -> UsdRig:
@@ -112,43 +161,6 @@ class JointAnimation:
 
     def __len__(self) -> int:
         return len(self.time_codes)
-
-
-def model_axes_segments(
-    rest_rot: FloatArray, rest_trans: FloatArray, axes: FloatArray, end_local: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """The solver's axes RA_k and segments σ_k of a rig (docs/conventions.md §7).
-
-    Args:
-        rest_rot: R_k, unit quaternions (w, x, y, z), shape (n, 4).
-        rest_trans: t_k, shape (n, 3) [length unit].
-        axes: a_k in each joint's own rest frame (any non-zero length), shape (n, 3).
-        end_local: The end-point's segment in the end joint's rest frame, shape (3,).
-    Returns:
-        ``(RA, σ)``, shapes (n, 3) and (n, 3): ``RA_k = M_k a_k / |a_k|``,
-        ``σ_k = M_k t_{k+1}`` (``σ_{n-1} = M_{n-1} end_local``), with rounding dust
-        below 1e-15 set to zero.
-    """
-    n = len(rest_rot)
-    # docs/conventions.md §7: M_k = R_0 · … · R_k; RA_k = M_k a_k; σ_k = M_k t_{k+1}.
-    cum = np.empty((n, 4))
-    m: Quat = (1.0, 0.0, 0.0, 0.0)
-    for k in range(n):
-        m = qmul(m, qfrom_array(rest_rot, k))
-        cum[k] = m
-    out_axes = np.empty((n, 3))
-    out_segs = np.empty((n, 3))
-    for k in range(n):
-        mk = qfrom_array(cum, k)
-        seg_local = rest_trans[k + 1] if k + 1 < n else end_local
-        a = axes[k] / np.linalg.norm(axes[k])
-        axis = np.array(qrot(mk, (a[0], a[1], a[2])))
-        seg = np.array(qrot(mk, (seg_local[0], seg_local[1], seg_local[2])))
-        seg[np.abs(seg) < 1e-15] = 0.0
-        axis[np.abs(axis) < 1e-15] = 0.0
-        out_axes[k] = axis
-        out_segs[k] = seg
-    return out_axes, out_segs
 
 
 def local_rotations(rig: UsdRig, angles_rad: ArrayLike) -> FloatArray:

@@ -7,6 +7,7 @@ The helpers every USD reader and writer of erik shares (docs/usd.md). Quaternion
 from __future__ import annotations
 
 import pathlib
+import re
 from typing import Any
 
 import numpy as np
@@ -90,6 +91,22 @@ def export_stage(stage: Any, path: PathLike) -> pathlib.Path:
     return p
 
 
+def parse_error(text: str) -> tuple[str, str]:
+    """``(":line:column" or "", message)`` of an OpenUSD error text: the parser's own words, no internals.
+
+    OpenUSD reports ``Error in '<function>' at line N in file <source> : '<message>'`` per
+    error; the first message that carries ``<file>:<line>:<column>:`` is kept (the text
+    parser's), else the first message.
+    """
+    msgs = [" ".join(m.split()) for m in re.findall(r" : '(.*?)'\s*(?=Error in '|$)", text, flags=re.S)]
+    msgs = [m for m in msgs if m] or [" ".join(text.split())[:200]]
+    for m in msgs:
+        hit = re.match(r"^.*?:(\d+):(\d+):\s*(.*)$", m)
+        if hit:
+            return f":{hit.group(1)}:{hit.group(2)}", hit.group(3)
+    return "", msgs[0]
+
+
 def open_stage(path: PathLike) -> tuple[pathlib.Path, Any]:
     """``(Path, Usd.Stage)`` of an existing USD file; FileFormatError naming the file otherwise."""
     p = pathlib.Path(path)
@@ -100,8 +117,8 @@ def open_stage(path: PathLike) -> tuple[pathlib.Path, Any]:
     try:
         stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
     except Tf.ErrorException as exc:
-        msg = " ".join(str(exc).split())
-        raise FileFormatError(p, "", f"not a readable USD file ({msg[:200]})") from None
+        place, msg = parse_error(str(exc))
+        raise FileFormatError(f"{p}{place}", "", f"not a readable USD file: {msg}") from None
     if stage is None:
         raise FileFormatError(p, "", "not a readable USD file")
     return p, stage

@@ -16,10 +16,23 @@ import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdSkel, Vt
 
 from ..._types import ArrayLike, FloatArray
-from ...errors import ErikError
+from ...errors import ErikError, SkeletonError
+from ...rig_model import Rig
 from ...skeleton import Skeleton
+from .extras import write_extras
 from .rig import UsdRig, local_rotations
-from .stage import FORMAT_VERSION, PathLike, export_stage, new_stage, quat_to_gf, rest_matrix, tidy_matrix
+from .source import UsdSource
+from .stage import (
+    FORMAT_VERSION,
+    PathLike,
+    check_usd_suffix,
+    export_stage,
+    new_stage,
+    quat_to_gf,
+    rest_matrix,
+    tidy_matrix,
+)
+from .write_source import write_onto_source
 
 
 def _root_name(skeleton: Skeleton) -> str:
@@ -82,6 +95,13 @@ def define_skeleton(stage: Any, skeleton: Skeleton, rig: UsdRig | None = None) -
         Gf.Vec3d(*map(float, rig.end_local)),
         "Segment of the end-point (to the Superpoint), in the end joint's rest frame.",
     )
+    if rig.rig is not None and rig.rig.symmetric_endpoint is not None:
+        attr(
+            "erik:symmetricEndpoint",
+            Sdf.ValueTypeNames.Bool,
+            bool(rig.rig.symmetric_endpoint),
+            "The end-point is symmetric about its aim axis (docs/usd.md).",
+        )
     return root, skel, rig
 
 
@@ -136,40 +156,6 @@ def _check_frames(
     return a, out
 
 
-def _plain(v: Any) -> Any:
-    """``v`` with numpy scalars (and the items of lists / arrays) as Python bool, int, float."""
-    if isinstance(v, (np.bool_, bool)):
-        return bool(v)
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return [_plain(x) for x in v]
-    return v
-
-
-def _value_type(v: Any) -> Any:
-    """The ``Sdf.ValueTypeNames`` entry that stores ``v``."""
-    T = Sdf.ValueTypeNames
-    if isinstance(v, (bool, np.bool_)):
-        return T.Bool
-    if isinstance(v, (int, np.integer)):
-        return T.Int
-    if isinstance(v, (float, np.floating)):
-        return T.Double
-    if isinstance(v, str):
-        return T.String
-    if isinstance(v, (list, tuple, np.ndarray)):
-        first = v[0] if len(v) else ""
-        if isinstance(first, str):
-            return T.StringArray
-        if isinstance(first, (int, np.integer)) and not isinstance(first, (bool, np.bool_)):
-            return T.IntArray
-        return T.DoubleArray
-    raise ErikError(f"cannot store a value of type {type(v).__name__} in USD")
-
-
 def write_skeleton(path: PathLike, skeleton: Skeleton, *, meters_per_unit: float = 1.0) -> pathlib.Path:
     """Write ``skeleton`` as a UsdSkel.Root + Skeleton with the ``erik:`` attributes.
 
@@ -185,9 +171,43 @@ def write_skeleton(path: PathLike, skeleton: Skeleton, *, meters_per_unit: float
     return export_stage(stage, path)
 
 
+def _resolve(
+    skeleton: Any, angles_rad: Any, rig: UsdRig | Rig | None, source: UsdSource | None
+) -> tuple[Skeleton, Any, UsdRig | None, Rig | None, UsdSource | None]:
+    """``(skeleton, angles, UsdRig, Rig, source)`` of ``write_joint_animation``'s arguments."""
+    if not isinstance(skeleton, (Skeleton, Rig)) and isinstance(angles_rad, (Skeleton, Rig)):
+        skeleton, angles_rad = angles_rad, skeleton  # the agreed order (path, angles, rig) is accepted too
+    model: Rig | None = skeleton if isinstance(skeleton, Rig) else None
+    usd_rig: UsdRig | None = None
+    if isinstance(rig, Rig):
+        model = rig
+    elif isinstance(rig, UsdRig):
+        usd_rig = rig
+        model = model or rig.rig
+        source = source or rig.source
+    elif rig is not None:
+        raise ErikError(f"write_joint_animation: rig must be a UsdRig or an erik Rig, got {type(rig).__name__}")
+    if source is not None and model is None:
+        try:
+            model = source.draft.complete()
+        except SkeletonError as exc:
+            raise ErikError(f"write_joint_animation: {exc}") from None
+    if isinstance(skeleton, Rig):
+        sk = skeleton.skeleton
+    elif isinstance(skeleton, Skeleton):
+        sk = skeleton
+    else:
+        raise ErikError(f"write_joint_animation needs an erik.Skeleton or Rig, got {type(skeleton).__name__}")
+    if model is not None and not model.skeleton.isclose(sk):
+        raise ErikError(f"the rig ({model.name!r}) does not match skeleton {sk.name!r}")
+    if source is None and usd_rig is None and model is not None:
+        usd_rig = UsdRig.from_rig(model)
+    return sk, angles_rad, usd_rig, model, source
+
+
 def write_joint_animation(
     path: PathLike,
-    skeleton: Skeleton,
+    skeleton: Skeleton | Rig,
     angles_rad: ArrayLike,
     *,
     names: Sequence[Any] | None = None,
@@ -197,11 +217,14 @@ def write_joint_animation(
     stage_data: Mapping[str, Any] | None = None,
     meters_per_unit: float = 1.0,
     doc: str | None = None,
-    rig: UsdRig | None = None,
+    rig: UsdRig | Rig | None = None,
+    source: UsdSource | None = None,
 ) -> pathlib.Path:
     """Write a skeleton and a UsdSkel.Animation of joint angles.
 
     Args:
+        skeleton: The chain: an ``erik.Skeleton`` or an ``erik.rig_model.Rig`` (the
+            order ``(path, angles_rad, rig)`` is accepted too).
         angles_rad: Joint angles [rad], shape (F, n).
         names: One name per frame (default ``frame_0001`` …).
         time_codes: Time code of each frame, shape (F,), increasing (default 1 … F).
@@ -211,17 +234,23 @@ def write_joint_animation(
             or str values; an array of shape (F, 4) is written as quatd (w, x, y, z)).
         stage_data: ``{"erik:attrName": value}`` constant custom attributes on the
             Animation prim (str, float, int, or lists of str / float).
+        meters_per_unit: Stage ``metersPerUnit`` (erik's own form only; ``source`` keeps its own).
         rig: Write onto this rig (``JointAnimation.rig``: the joints, rest transforms
-            and local axes of a file that was read) instead of erik's canonical form.
+            and local axes of a file that was read, or an ``erik.rig_model.Rig``) instead
+            of erik's canonical form. A ``UsdRig`` read from a foreign file carries its
+            source and is written as with ``source``.
+        source: The user's file as read (``read_usd_source``): the output is that file
+            with the new rotations (docs/usd.md, "Writing back onto your rig"): same
+            upAxis, metersPerUnit, prim paths, every joint, rest and bind transforms and
+            the skeleton's transform. Without it the output is erik's own form.
     """
-    if not isinstance(skeleton, Skeleton):
-        raise ErikError(f"write_joint_animation needs an erik.Skeleton, got {type(skeleton).__name__}")
-    a = np.asarray(skeleton.check_angles(angles_rad, "angles"), dtype=np.float64)
+    sk, angles_rad, usd_rig, model, source = _resolve(skeleton, angles_rad, rig, source)
+    a = np.asarray(sk.check_angles(angles_rad, "angles"), dtype=np.float64)
     if a.ndim == 1:
         a = a[None, :]
     F = len(a)
     a, frame_names = _check_frames(
-        skeleton, a, [f"frame_{i + 1:04d}" for i in range(F)] if names is None else names, "angles"
+        sk, a, [f"frame_{i + 1:04d}" for i in range(F)] if names is None else names, "angles"
     )
     tc = (
         np.arange(1, F + 1, dtype=np.float64)
@@ -233,25 +262,16 @@ def write_joint_animation(
     tcps = float(time_codes_per_second)
     if not (math.isfinite(tcps) and tcps > 0):
         raise ErikError(f"time_codes_per_second must be > 0, got {time_codes_per_second!r}")
-    stage = new_stage(meters_per_unit, doc or f"erik joint animation of {skeleton.name!r} (docs/usd.md)")
-    _, skel, rig = define_skeleton(stage, skeleton, rig)
-    anim = define_animation(stage, skel, rig, tc, a, frame_names, tcps)
-    prim = anim.GetPrim()
-    for key, values in (frame_data or {}).items():
-        if len(values) != F:
-            raise ErikError(f"frame_data[{key!r}]: {len(values)} values for {F} frames")
-        if isinstance(values, np.ndarray) and values.ndim == 2 and values.shape[1] == 4:
-            attr = prim.CreateAttribute(key, Sdf.ValueTypeNames.Quatd, custom=True)
-            for t, v in zip(tc, values, strict=False):
-                attr.Set(quat_to_gf(v), Usd.TimeCode(float(t)))
-            continue
-        items = list(values)
-        attr = prim.CreateAttribute(key, _value_type(items[0]), custom=True)
-        for t, v in zip(tc, items, strict=False):
-            attr.Set(_plain(v), Usd.TimeCode(float(t)))
-    for key, value in (stage_data or {}).items():
-        typ = _value_type(value)
-        prim.CreateAttribute(key, typ, custom=True).Set(_plain(value))
+    if source is not None:
+        assert model is not None
+        return write_onto_source(
+            path, source, model, a, tc, frame_names, tcps, frame_data=frame_data, stage_data=stage_data, doc=doc
+        )
+    check_usd_suffix(path)
+    stage = new_stage(meters_per_unit, doc or f"erik joint animation of {sk.name!r} (docs/usd.md)")
+    _, skel, usd_rig = define_skeleton(stage, sk, usd_rig)
+    anim = define_animation(stage, skel, usd_rig, tc, a, frame_names, tcps)
+    write_extras(anim.GetPrim(), tc, frame_data, stage_data)
     return export_stage(stage, path)
 
 
