@@ -13,8 +13,9 @@ Zero rule (docs/usd.md, "Angle zero"): a file erik wrote carries ``erik:zeroRule
 ``restTransforms`` (erik writes the same pose into both, so no zero moves). A foreign
 file is read by ``bindTransforms`` made parent-relative when they are authored (Blender
 writes the first exported frame's pose into ``restTransforms``), else by
-``restTransforms``. When both are authored and differ, ``UsdRestWarning`` is warned and
-the same line is kept in ``UsdSource.notes``. Quaternions (w, x, y, z), angles radians.
+``restTransforms``. When both are authored and differ, the line is kept in
+``UsdSource.notes`` and, unless the file declares ``erik:zeroRule``, warned as
+``UsdRestWarning``. Quaternions (w, x, y, z), angles radians.
 """
 
 from __future__ import annotations
@@ -248,7 +249,8 @@ def read_usd_source(
             "(Blender writes the first exported frame into restTransforms)"
         )
         notes.append(line)
-        warnings.warn(line, UsdRestWarning, stacklevel=2)
+        if not prim.HasAttribute("erik:zeroRule"):  # a declared rule (erik wrote the file) is no surprise
+            warnings.warn(line, UsdRestWarning, stacklevel=2)
     rest_rot = np.array([rest_rot_all[k] for k in chain])
     rest_trans = np.array([rest_trans_all[k] for k in chain])
     rest_rot[0], rest_trans[0] = root_rot, root_trans
