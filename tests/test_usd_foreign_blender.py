@@ -43,9 +43,8 @@ def _json_line(stdout: str) -> dict:
 def exported(tmp_path_factory):
     out = tmp_path_factory.mktemp("blender_arm")
     usda, info = out / "arm.usda", out / "arm.json"
-    proc = subprocess.run(
-        [sys.executable, str(DATA / "blender_arm.py"), str(usda), str(info)], capture_output=True, text=True, timeout=300
-    )
+    cmd = [sys.executable, str(DATA / "blender_arm.py"), str(usda), str(info)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return usda, json.loads(info.read_text())
 
@@ -144,7 +143,8 @@ def test_written_onto_the_rig_blender_imports_the_warped_poses(exported, tmp_pat
         for k, nm in enumerate(info["arm"]):
             want = Rotation.from_rotvec(new[f, k] * np.array(UNIT[info["axes"][k]]))
             w, x, y, z = frame[nm]["q"]
-            worst_local = max(worst_local, float(np.degrees((want.inv() * Rotation.from_quat([x, y, z, w])).magnitude())))
+            got = Rotation.from_quat([x, y, z, w])  # Blender's (w, x, y, z) → scipy's (x, y, z, w)
+            worst_local = max(worst_local, float(np.degrees((want.inv() * got).magnitude())))
         q_world = rig.frame.skeleton_to_world(rig.forward(new[f])[0])
         tip = np.array(frame[info["arm"][-1]]["world"])[:3, :3]
         tip = tip / np.linalg.norm(tip, axis=0)
