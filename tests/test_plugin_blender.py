@@ -114,11 +114,16 @@ def test_bake_one_key_per_frame_per_bone(session):
 
 
 def test_export_usd_and_csv(session):
+    # issue 13 bug 6: Export writes Blender's own export of the user's armature (every bone, its up
+    # axis), no longer erik's internal form; the chain's angles in it equal the CSV's (float32 file)
     e = session["export"]
-    assert e["usd_frames"] == e["n_frames"] and e["usd_joints"] == session["chain"]
+    assert e["usd_frames"] == e["n_frames"], e["usd_times"]
+    assert e["usd_joints"] == ["base", *session["chain"], "side"]
+    assert e["up_axis"] == "Z" and e["doc"].startswith("Blender")
     assert e["csv_header"] == ["time_s", *session["chain"]]
     assert e["csv_rows"] == e["n_frames"]
-    assert np.allclose(e["usd_angles"], e["csv_angles"], atol=1e-6)
+    d = np.subtract(e["usd_angles"], e["csv_angles"])
+    assert np.abs((d + math.pi) % (2 * math.pi) - math.pi).max() < 2e-6, d  # q and −q: angles mod 2π
 
 
 def test_core_runs_as_plain_python_without_numba(session):
@@ -162,6 +167,11 @@ def test_panels_draw_every_setting(session):
     ):
         assert needed in everything, needed
     assert "postures: wave, bow" in session["panel_labels"]
+    # issue 14: the symmetric end-point switch is in the main panel (not a closed sub-panel)
+    assert "symmetric_endpoint" in drawn["ERIK_PT_main"]
+    assert "symmetric_endpoint" not in drawn["ERIK_PT_solver"]
+    for needed in ("rig_path", "library_export_source", "library_export_path"):
+        assert needed in drawn["ERIK_PT_library"], needed
 
 
 def test_panel_axis_and_limits_override_the_bone(session):
@@ -594,18 +604,44 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
     s.usd_path = str(out / "anim.usda")
     s.csv_path = str(out / "robot.csv")
     assert bpy.ops.erik.export() == {"FINISHED"}
-    from erik.io import robot_csv, usd
+    from pxr import Gf, Usd, UsdGeom, UsdSkel
 
-    anim = usd.read_joint_animation(out / "anim.usda")
-    names_csv, times, angles_csv = robot_csv.read_robot_csv(out / "robot.csv")
+    from erik.io import robot_csv
+
+    # the USD is Blender's own export of the user's armature (issue 13, bug 6): every bone, Z up,
+    # the object transform; the chain's angles read back with pxr's own matrix maths
+    stage = Usd.Stage.Open(str(out / "anim.usda"))
+    skel = next(UsdSkel.Skeleton(p) for p in stage.Traverse() if p.IsA(UsdSkel.Skeleton))
+    anim = next(UsdSkel.Animation(p) for p in stage.Traverse() if p.IsA(UsdSkel.Animation))
+    tokens = [str(t) for t in skel.GetJointsAttr().Get()]
+    binds = skel.GetBindTransformsAttr().Get()
+    leaf = [t.rsplit("/", 1)[-1] for t in tokens]
+    # Blender writes time samples sparsely (a frame equal to the one before is left out): read every frame
+    times = np.arange(stage.GetStartTimeCode(), stage.GetEndTimeCode() + 1)
+    usd_angles = []
+    for tc in times:
+        rots = anim.GetRotationsAttr().Get(float(tc))
+        row = []
+        for name in chain:
+            k = leaf.index(name)
+            parent = leaf.index(tokens[k].rsplit("/", 2)[-2])
+            rel = (Gf.Matrix4d(binds[k]) * Gf.Matrix4d(binds[parent]).GetInverse()).ExtractRotationQuat()
+            q = rel.GetInverse() * Gf.Quatd(rots[k])  # the bone's pose rotation L_k
+            v = np.array(q.GetImaginary())
+            row.append(2.0 * math.atan2(float(v @ np.array(unit[free_axis[name]])), q.GetReal()))
+        usd_angles.append(row)
+    names_csv, times_csv, angles_csv = robot_csv.read_robot_csv(out / "robot.csv")
     header = (out / "robot.csv").read_text().splitlines()[0].split(",")
     report["export"] = {
         "n_frames": 10,
-        "usd_frames": int(anim.angles_rad.shape[0]),
-        "usd_joints": list(anim.joint_names),
-        "usd_angles": np.asarray(anim.angles_rad).tolist(),
+        "usd_frames": len(times),
+        "usd_times": times.tolist(),
+        "usd_joints": leaf,
+        "up_axis": str(UsdGeom.GetStageUpAxis(stage)),
+        "doc": str(stage.GetRootLayer().documentation),
+        "usd_angles": usd_angles,
         "csv_header": header,
-        "csv_rows": int(len(times)),
+        "csv_rows": int(len(times_csv)),
         "csv_angles": np.asarray(angles_csv).tolist(),
     }
 

@@ -10,9 +10,9 @@ from types import ModuleType
 
 
 def _modules() -> tuple[tuple[ModuleType, ...], ModuleType]:
-    from . import live, ops, props, robot_link, ui
+    from . import live, ops, ops_export, props, robot_link, ui
 
-    return (props, ops, ui, live), robot_link
+    return (props, ops, ops_export, ui, live), robot_link
 
 
 def register() -> None:

@@ -66,6 +66,12 @@ def hyperparameters(s: Any) -> erik.Hyperparameters:
 def setup(settings: Any) -> Setup:
     """Resolve armature, chain, rig map and (cached) solver from the panel settings.
 
+    The chain is read from the bones on every call; the rig map and solver are reused
+    only when every input of ``rigmap.build_rig_map`` is the same (``rig.spec_signature``:
+    rest matrices, tails, locks, chosen axis, limits, inherit rotation, parenting), and
+    the symmetric end-point, solver and hyperparameters are too; anything else builds
+    (and so checks) the chain again.
+
     Raises:
         ErikError: with a message saying what to change in the panel.
     """
@@ -73,10 +79,11 @@ def setup(settings: Any) -> Setup:
     names = rig.chain_bone_names(arm, settings.root_bone, settings.tip_bone)
     specs = rig.bone_specs(arm, names)
     hp = hyperparameters(settings)
-    key = (arm.name, rig.spec_signature(specs), settings.solver, tuple(sorted(hp.as_dict().items())))
+    symmetric = bool(settings.symmetric_endpoint)
+    key = (arm.name, rig.spec_signature(specs), symmetric, settings.solver, tuple(sorted(hp.as_dict().items())))
     cached = _SOLVERS.get(key)
     if cached is None:
-        rm = rigmap.build_rig_map(specs, name=f"{arm.name}:{names[0]}-{names[-1]}")
+        rm = build_rig_map(arm, specs, symmetric)
         solver = registry.get(settings.solver, rm.skeleton, hp)
         cached = (rm, solver)
         if len(_SOLVERS) > 16:
@@ -84,6 +91,13 @@ def setup(settings: Any) -> Setup:
         _SOLVERS[key] = cached
     _check_target(settings)
     return Setup(arm, names, cached[0], cached[1], settings.target)
+
+
+def build_rig_map(arm: Any, specs: list[rigmap.BoneSpec], symmetric: bool) -> rigmap.RigMap:
+    """The chain's rig (``rigmap.build_rig_map``), named after the armature and its end bones."""
+    return rigmap.build_rig_map(
+        specs, name=f"{arm.name}:{specs[0].name}-{specs[-1].name}", symmetric_endpoint=symmetric
+    )
 
 
 def _check_target(settings: Any) -> None:
@@ -96,12 +110,12 @@ def _check_target(settings: Any) -> None:
 def setup_problem(settings: Any) -> str:
     """Why ``setup`` would fail (the message of its error), or "" when it can run.
 
-    Cheap enough for an operator's ``poll()``: reads the chain and its bones, builds no
-    solver.
+    Cheap enough for an operator's ``poll()``: reads the chain and its bones and builds
+    the rig map (every chain check), builds no solver.
     """
     try:
         names = rig.chain_bone_names(settings.armature, settings.root_bone, settings.tip_bone)
-        rig.bone_specs(settings.armature, names)
+        build_rig_map(settings.armature, rig.bone_specs(settings.armature, names), False)
         _check_target(settings)
     except (ErikError, ValueError) as exc:
         return str(exc)
@@ -121,6 +135,11 @@ def library_postures(path: str) -> tuple[erik.Skeleton, list[str], FloatArray]:
         hit = (stamp, usd.read_library(full))
         _LIBRARIES[full] = hit
     return hit[1]
+
+
+def forget_library(path: str) -> None:
+    """Drop a cached posture library (a file the add-on has just rewritten)."""
+    _LIBRARIES.pop(os.path.abspath(bpy.path.abspath(path)), None)
 
 
 def _library_posture(settings: Any, names: list[str]) -> FloatArray:

@@ -16,7 +16,7 @@ import numpy as np
 from erik._types import ArrayLike, FloatArray
 from erik.errors import ErikError
 
-from . import engine, rig, robot_link
+from . import actions, engine, export, rig, robot_link
 from .state import STATE
 
 
@@ -92,52 +92,8 @@ def baked_action(
     Args:
         basis_per_frame: Pose rotations, shape (F, n, 4), (w, x, y, z).
     """
-    action = bpy.data.actions.new(name)
-    action.use_fake_user = True
-    channels_of = None
-    slot = None
-    if hasattr(action, "slots") and hasattr(action.slots, "new"):  # Blender 4.4+: slotted actions
-        from bpy_extras import anim_utils
-
-        slot = action.slots.new(id_type="OBJECT", name=arm.name)
-        ensure = getattr(anim_utils, "action_ensure_channelbag_for_slot", None)
-        if ensure is not None:
-            channels_of = ensure(action, slot).fcurves
-        else:  # 4.4 / 4.5
-            layer = action.layers.new("Layer") if not action.layers else action.layers[0]
-            strip = layer.strips.new(type="KEYFRAME") if not layer.strips else layer.strips[0]
-            channels_of = strip.channelbags.new(slot).fcurves
-    else:
-        channels_of = action.fcurves
-    frames = np.asarray(frames, dtype=np.float64)
-    for k, bname in enumerate(names):
-        pb = arm.pose.bones[bname]
-        path, count = rig.rotation_channels(pb)
-        values = np.zeros((len(frames), count))
-        compat = None
-        for f in range(len(frames)):
-            values[f] = rig.channel_values(pb, basis_per_frame[f, k], compat)
-            if pb.rotation_mode not in ("QUATERNION", "AXIS_ANGLE"):
-                compat = values[f]
-        if pb.rotation_mode == "QUATERNION":
-            # keep consecutive quaternions in one hemisphere so the curves do not flip
-            for f in range(1, len(frames)):
-                if np.dot(values[f], values[f - 1]) < 0:
-                    values[f] = -values[f]
-        data_path = f'pose.bones["{bpy.utils.escape_identifier(bname)}"].{path}'
-        for i in range(count):
-            fc = (
-                channels_of.new(data_path, index=i, group_name=bname)
-                if slot is not None
-                else channels_of.new(data_path, index=i, action_group=bname)
-            )
-            fc.keyframe_points.add(len(frames))
-            co = np.empty(2 * len(frames))
-            co[0::2] = frames
-            co[1::2] = values[:, i]
-            fc.keyframe_points.foreach_set("co", co)
-            fc.keyframe_points.foreach_set("interpolation", [2] * len(frames))  # LINEAR
-            fc.update()
+    action, slot = actions.new_action(arm, name)
+    actions.write_rotation_keys(action, slot, arm, names, frames, basis_per_frame)
     return action, slot
 
 
@@ -187,7 +143,7 @@ class ERIK_OT_bake(bpy.types.Operator):
 
 
 class ERIK_OT_export(bpy.types.Operator):
-    """Solve the frame range and write it as a USD joint animation and/or a robot CSV (through erik.io)"""
+    """Solve the frame range and write it onto your rig (Blender's USD export) and/or as a robot CSV"""
 
     bl_idname = "erik.export"
     bl_label = "Export"
@@ -214,22 +170,8 @@ class ERIK_OT_export(bpy.types.Operator):
             if self.csv and not s.csv_path:
                 raise ErikError("choose a robot CSV output file in the ERIK panel")
             sol = engine.solve_range(context, s, start, end, _progress(context))
-            fps = context.scene.render.fps / context.scene.render.fps_base
             if self.usd:
-                from erik.io import usd
-
-                path = bpy.path.abspath(s.usd_path)
-                usd.write_joint_animation(
-                    path,
-                    sol.rig_map.skeleton,
-                    sol.angles_rad,
-                    names=[f"frame_{int(f):04d}" for f in sol.frames],
-                    time_codes=sol.frames.astype(float),
-                    time_codes_per_second=fps,
-                    frame_data={"erik:error": [float(e) for e in sol.errors]},
-                    doc=f"ERIK solution of Blender armature {s.armature.name!r}, frames {start}-{end}",
-                )
-                written.append(path)
+                written.append(str(export.write_solved_usd(context, sol, s.armature, s.usd_path)))
             if self.csv:
                 from erik.io.robot_csv import write_robot_csv
 

@@ -158,7 +158,14 @@ class ERIK_PG_settings(bpy.types.PropertyGroup):
         name="Max Iterations", default=_HP.max_iterations, min=1, max=1000, update=_settings_changed
     )
     symmetric_endpoint: BoolProperty(
-        name="Symmetric End-point", default=_HP.symmetric_endpoint, update=_settings_changed
+        name="Symmetric End-point",
+        description=(
+            "The tip may also end half a turn about its +Y from the target (paper §3.9): right for a lamp head "
+            "or an eye, wrong for a gripper or a camera. Off by default for your own rig; written into the "
+            "rig file"
+        ),
+        default=False,  # a user's own rig declares no symmetry (issue 14; docs/blender.md)
+        update=_settings_changed,
     )
     avoid_edges: BoolProperty(name="Avoid Joint Edges", default=_HP.avoid_edges, update=_settings_changed)
     nonconv_tricks: BoolProperty(
@@ -188,6 +195,31 @@ class ERIK_PG_settings(bpy.types.PropertyGroup):
     )
     usd_path: StringProperty(name="USD File", subtype="FILE_PATH", default="//erik_animation.usda")
     csv_path: StringProperty(name="Robot CSV", subtype="FILE_PATH", default="//erik_robot.csv")
+    rig_path: StringProperty(
+        name="Rig File",
+        description="The rig file (TOML) for erik warp --rig: axes, limits, end segment, symmetric end-point",
+        subtype="FILE_PATH",
+        default="//erik_rig.toml",
+    )
+    library_export_path: StringProperty(
+        name="Library File",
+        description="USD posture library to write (Blender's USD export, one frame per posture)",
+        subtype="FILE_PATH",
+        default="//erik_postures.usda",
+    )
+    library_export_source: EnumProperty(
+        name="Postures",
+        items=[
+            ("MARKERS", "Pose Markers", "One posture per pose marker of the action, named after the marker"),
+            ("ACTIONS", "Actions", "One posture per action ticked 'In Library' (its first frame), named after it"),
+        ],
+        default="MARKERS",
+    )
+    library_action: PointerProperty(
+        name="Action",
+        description="The action whose pose markers are the postures (empty: the armature's active action)",
+        type=bpy.types.Action,
+    )
     csv_degrees: BoolProperty(name="CSV in Degrees", description="Write _deg columns instead of radians", default=False)
     robot_port: StringProperty(name="Port", description="Serial port (/dev/ttyUSB0, COM3, or a pyserial URL)")
     robot_protocol: EnumProperty(name="Protocol", items=_protocol_items)
@@ -209,10 +241,19 @@ def register() -> None:
         bpy.utils.register_class(cls)
     bpy.types.Scene.erik_ik = PointerProperty(type=ERIK_PG_settings)
     bpy.types.PoseBone.erik_joint = PointerProperty(type=ERIK_PG_joint)
+    bpy.types.Action.erik_posture = BoolProperty(
+        name="In Library",
+        description="Export this action's first frame as a posture of the ERIK posture library",
+        default=False,
+    )
 
 
 def unregister() -> None:
-    for owner, name in ((bpy.types.Scene, "erik_ik"), (bpy.types.PoseBone, "erik_joint")):
+    for owner, name in (
+        (bpy.types.Scene, "erik_ik"),
+        (bpy.types.PoseBone, "erik_joint"),
+        (bpy.types.Action, "erik_posture"),
+    ):
         if hasattr(owner, name):
             delattr(owner, name)
     for cls in reversed(CLASSES):

@@ -6,6 +6,7 @@ The numbers go through ``rigmap`` (no bpy there). Angles [rad], quaternions (w, 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -92,22 +93,28 @@ def bone_specs(arm_obj: bpy.types.Object, names: Sequence[str]) -> list[rigmap.B
             chosen_axis=chosen,
             limits_rad=None,
             inherits_rotation=bool(bone.use_inherit_rotation),
+            parent=bone.parent.name if bone.parent is not None else "",
         )
-        axis = spec.axis_name()
-        specs.append(
-            rigmap.BoneSpec(
-                spec.name, spec.rest_matrix, spec.tail, free, chosen, _limits(pb, axis), spec.inherits_rotation
-            )
-        )
+        specs.append(dataclasses.replace(spec, limits_rad=_limits(pb, spec.axis_name())))
     return specs
 
 
 def spec_signature(specs: Sequence[rigmap.BoneSpec]) -> tuple[Any, ...]:
-    """Hashable summary of the chain (rebuild the solver when it changes)."""
-    return tuple(
-        (s.name, np.round(s.rest_matrix, 9).tobytes(), np.round(s.tail, 9).tobytes(), s.axis_name(), s.limits_rad)
-        for s in specs
-    )
+    """Hashable summary of the chain: every field of every ``BoneSpec``, exactly.
+
+    ``rigmap.build_rig_map`` reads nothing but these fields, so a rig map (and its solver)
+    cached under this key is the one a fresh build would give (issue 13's bug 7: a key
+    that left out ``inherits_rotation`` let a cache hit skip the chain check). Arrays are
+    keyed by their bytes, never rounded.
+    """
+    out = []
+    for s in specs:
+        row = []
+        for f in dataclasses.fields(s):
+            v = getattr(s, f.name)
+            row.append(np.ascontiguousarray(v, dtype=np.float64).tobytes() if isinstance(v, np.ndarray) else v)
+        out.append(tuple(row))
+    return tuple(out)
 
 
 def object_rotation(obj: bpy.types.Object) -> FloatArray:
@@ -126,19 +133,20 @@ def base_rotation(arm_eval: bpy.types.Object, root: str) -> FloatArray:
 
 
 def _channel_fcurves(
-    arm_obj: bpy.types.Object,
+    arm_obj: bpy.types.Object, action: bpy.types.Action | None = None, slot: Any = None
 ) -> tuple[bpy.types.Action | None, dict[tuple[str, int], bpy.types.FCurve]]:
-    """{(data_path, index): FCurve} of the armature's active action and slot.
+    """{(data_path, index): FCurve} of the armature's active action and slot (or of ``action``/``slot``).
 
     Blender 5.0 removed ``Action.fcurves`` (slotted / layered actions since 4.4): the
     curves live in the channelbag of the assigned slot. 4.2–4.3 keep the flat list.
     """
     ad = arm_obj.animation_data
-    action = ad.action if ad else None
+    if action is None:
+        action = ad.action if ad else None
+        slot = getattr(ad, "action_slot", None) if ad else None
     if action is None:
         return None, {}
     fcurves = None
-    slot = getattr(ad, "action_slot", None)
     if slot is not None:
         from bpy_extras import anim_utils
 
@@ -150,17 +158,23 @@ def _channel_fcurves(
     return action, {(fc.data_path, fc.array_index): fc for fc in (fcurves or [])}
 
 
-def keyed_basis(arm_obj: bpy.types.Object, names: Sequence[str], frame: float) -> tuple[FloatArray, bool]:
+def keyed_basis(
+    arm_obj: bpy.types.Object,
+    names: Sequence[str],
+    frame: float,
+    action: bpy.types.Action | None = None,
+    slot: Any = None,
+) -> tuple[FloatArray, bool]:
     """The animator's keyed pose rotation of each bone at ``frame``, shape (n, 4).
 
-    Evaluated from the action's F-Curves, never from the pose bones (those hold the
-    add-on's own output while Live is on). A channel without an F-Curve takes its rest
-    value (identity rotation).
+    Evaluated from the action's F-Curves (the active action, or ``action`` / ``slot``),
+    never from the pose bones (those hold the add-on's own output while Live is on). A
+    channel without an F-Curve takes its rest value (identity rotation).
 
     Returns:
         (basis (n, 4) (w, x, y, z), has_action: bool)
     """
-    action, curves = _channel_fcurves(arm_obj)
+    action, curves = _channel_fcurves(arm_obj, action, slot)
     out = np.zeros((len(names), 4))
     for k, name in enumerate(names):
         pb = arm_obj.pose.bones[name]

@@ -28,6 +28,7 @@ class ERIK_PT_main(_Base, bpy.types.Panel):
             col.prop_search(s, "tip_bone", s.armature.data, "bones")
         col.prop(s, "target")
         col.prop(s, "target_mode")
+        col.prop(s, "symmetric_endpoint")
         col.separator()
         col.prop(s, "posture_source")
         if s.posture_source == "LIBRARY":
@@ -65,7 +66,6 @@ class ERIK_PT_solver(_Base, bpy.types.Panel):
             "posture_weight",
             "error_aggravation",
             "max_iterations",
-            "symmetric_endpoint",
             "avoid_edges",
             "nonconv_tricks",
         ):
@@ -122,6 +122,28 @@ class ERIK_PT_bake(_Base, bpy.types.Panel):
         col.operator("erik.export", icon="EXPORT")
 
 
+class ERIK_PT_library(_Base, bpy.types.Panel):
+    bl_label = "Rig File & Posture Library"
+    bl_parent_id = "ERIK_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context: bpy.types.Context) -> None:
+        s = context.scene.erik_ik
+        col = self.layout.column()
+        col.prop(s, "rig_path")
+        col.operator("erik.export_rig", icon="FILE_TEXT")
+        col.separator()
+        col.prop(s, "library_export_source")
+        if s.library_export_source == "MARKERS":
+            col.prop(s, "library_action")
+        else:
+            box = col.box()
+            for action in bpy.data.actions:
+                box.prop(action, "erik_posture", text=action.name)
+        col.prop(s, "library_export_path")
+        col.operator("erik.export_library", icon="EXPORT")
+
+
 class ERIK_PT_robot(_Base, bpy.types.Panel):
     bl_label = "Robot"
     bl_parent_id = "ERIK_PT_main"
@@ -143,7 +165,7 @@ class ERIK_PT_robot(_Base, bpy.types.Panel):
             col.label(text=msg, icon="ERROR" if robot_link.failed() else "INFO")
 
 
-CLASSES = (ERIK_PT_main, ERIK_PT_solver, ERIK_PT_joints, ERIK_PT_bake, ERIK_PT_robot)
+CLASSES = (ERIK_PT_main, ERIK_PT_solver, ERIK_PT_joints, ERIK_PT_bake, ERIK_PT_library, ERIK_PT_robot)
 
 
 def register() -> None:

@@ -1,0 +1,266 @@
+"""Export onto the user's own rig: Blender's USD exporter, the rig file, posture libraries.
+
+docs/blender.md, "Export onto your rig". The USD files are written by Blender's own
+exporter (``bpy.ops.wm.usd_export``) from the user's armature with the solved (or
+picked) poses as a temporary action, so they are exactly a Blender export: the user's
+bones, rest and bind transforms, object transform, up axis and units, read by
+``erik.io.usd.read_usd_source`` and by Blender's importer alike. The rig file
+(``erik.io.rig_file.write_rig_file``) names the joints as that exporter does, so
+``erik warp LIBRARY.usda --rig RIG.toml`` reads a posture library as it is.
+
+Angles [rad], quaternions (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pathlib
+import re
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+import bpy
+import numpy as np
+
+from erik._types import FloatArray
+from erik.errors import ErikError, SkeletonError
+
+from . import actions, engine, rig, rigmap, state
+
+
+def usd_joint_name(name: str) -> str:
+    """A bone's joint name as Blender's USD exporter writes it (a valid USD identifier).
+
+    Characters other than ASCII letters, digits and ``_`` become ``_``, and a leading
+    digit gets a ``_`` in front (``"Bone.001"`` → ``"Bone_001"``).
+    """
+    out = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return "_" + out if not out or out[0].isdigit() else out
+
+
+def chain_joint_names(names: Sequence[str]) -> tuple[str, ...]:
+    """The chain's joint names in a Blender export; refuses two bones that would share one."""
+    out = tuple(usd_joint_name(n) for n in names)
+    seen: dict[str, str] = {}
+    for bone, joint in zip(names, out, strict=True):
+        if joint in seen:
+            raise SkeletonError(
+                f"bones {seen[joint]!r} and {bone!r} both export as USD joint {joint!r}; rename one "
+                "(letters, digits and _ only)"
+            )
+        seen[joint] = bone
+    return out
+
+
+def _abspath(path: str, what: str) -> pathlib.Path:
+    if not path:
+        raise ErikError(f"choose the {what} file in the ERIK panel")
+    return pathlib.Path(os.path.abspath(bpy.path.abspath(path)))
+
+
+@contextmanager
+def _scene_range(scene: bpy.types.Scene, start: int, end: int) -> Iterator[None]:
+    old = (scene.frame_start, scene.frame_end, scene.frame_current)
+    scene.frame_start, scene.frame_end = int(start), int(end)
+    try:
+        yield
+    finally:
+        scene.frame_start, scene.frame_end = old[0], old[1]
+        scene.frame_set(old[2])
+
+
+@contextmanager
+def _only_selected(context: bpy.types.Context, objects: Sequence[bpy.types.Object]) -> Iterator[None]:
+    layer = context.view_layer
+    before = [o for o in layer.objects if o.select_get()]
+    active = layer.objects.active
+    for o in layer.objects:
+        o.select_set(o in objects)
+    layer.objects.active = objects[0]
+    try:
+        yield
+    finally:
+        for o in layer.objects:
+            o.select_set(o in before)
+        layer.objects.active = active
+
+
+def blender_usd_export(
+    context: bpy.types.Context, path: pathlib.Path, arm: bpy.types.Object, start: int, end: int
+) -> pathlib.Path:
+    """Blender's own USD export of ``arm`` (and the objects parented to it), frames ``start`` … ``end``.
+
+    Blender's defaults otherwise (its up axis, units, prim layout); Live does not solve
+    while the exporter steps through the frames.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    objects = [arm, *[o for o in arm.children_recursive if o.name in context.view_layer.objects]]
+    with state.live_suspended(), _scene_range(context.scene, start, end), _only_selected(context, objects):
+        res = bpy.ops.wm.usd_export(
+            filepath=str(path),
+            selected_objects_only=True,
+            export_animation=True,
+            export_armatures=True,
+            only_deform_bones=False,
+        )
+    if res != {"FINISHED"} or not path.exists():
+        raise ErikError(f"{path}: Blender's USD exporter did not write the file ({', '.join(sorted(res))})")
+    return path
+
+
+def write_solved_usd(
+    context: bpy.types.Context, sol: engine.RangeSolution, arm: bpy.types.Object, path: str
+) -> pathlib.Path:
+    """Write a solved frame range onto the user's rig: Blender's export of the armature with the solution.
+
+    The armature's action is copied, the chain bones' rotation curves replaced by the
+    solved poses (one key per frame), exported, and the copy removed; the user's action
+    stays assigned and untouched.
+    """
+    out = _abspath(path, "USD output")
+    basis = np.array([sol.rig_map.basis_from_angles(a) for a in sol.angles_rad])
+    action, slot = actions.solved_copy(arm, sol.names, sol.frames, basis, f"{arm.name}.erik_export")
+    try:
+        with actions.assigned(arm, action, slot):
+            blender_usd_export(context, out, arm, int(sol.frames[0]), int(sol.frames[-1]))
+    finally:
+        bpy.data.actions.remove(action)
+    return out
+
+
+# --- the rig file and posture libraries ------------------------------------------------
+
+
+def chain_rig_map(settings: Any) -> tuple[bpy.types.Object, list[str], rigmap.RigMap]:
+    """``(armature, bone names, rig map)`` of the panel's chain (no target needed)."""
+    arm = settings.armature
+    names = rig.chain_bone_names(arm, settings.root_bone, settings.tip_bone)
+    return arm, names, engine.build_rig_map(arm, rig.bone_specs(arm, names), bool(settings.symmetric_endpoint))
+
+
+def export_rig(rm: rigmap.RigMap) -> Any:
+    """The chain's ``erik.rig_model.Rig`` with the joint names of a Blender USD export."""
+    return dataclasses.replace(rm.rig, names=chain_joint_names(rm.bone_names))
+
+
+def write_rig(settings: Any, path: str, skeleton_path: str) -> pathlib.Path:
+    """Write the chain's rig file (``erik.io.rig_file.write_rig_file``) for a Blender export at ``skeleton_path``.
+
+    Axes are the bones' chosen axes (bone-local), limits the panel's or the bones' IK
+    limits [deg in the file], the end segment the tip bone (its length along +Y), the
+    aim +Y, the symmetric end-point the panel's switch, zero rule "bind" (the rest pose).
+    """
+    from erik.io.rig_file import write_rig_file
+
+    arm, names, rm = chain_rig_map(settings)
+    out = _abspath(path, "rig file")
+    skel = _abspath(skeleton_path, "USD skeleton") if skeleton_path else pathlib.Path("skeleton.usda")
+    try:
+        rel = os.path.relpath(skel, out.parent)
+    except ValueError:  # another drive (Windows)
+        rel = str(skel)
+    return write_rig_file(
+        out,
+        export_rig(rm),
+        skeleton_path=rel,
+        comment=f"Blender armature {arm.name!r}, chain {names[0]} … {names[-1]} (erik_ik add-on)",
+    )
+
+
+@dataclass(frozen=True)
+class Pick:
+    """One posture of a library export: its name and where it is keyed."""
+
+    name: str
+    action: bpy.types.Action
+    frame: float
+
+
+def library_picks(settings: Any, arm: bpy.types.Object) -> list[Pick]:
+    """The postures the panel picks: the pose markers of an action, or the ticked actions.
+
+    Pose markers (Action editor ▸ Marker): one posture per marker, at its frame, named
+    after it. Actions (a pose library of one action per pose): one posture per action
+    ticked "In Library", at its first frame, named after the action.
+
+    Raises:
+        ErikError: nothing picked, or two postures with the same name.
+    """
+    if settings.library_export_source == "MARKERS":
+        ad = arm.animation_data
+        action = settings.library_action or (ad.action if ad else None)
+        if action is None:
+            raise ErikError("choose the action whose pose markers are the postures (ERIK ▸ Posture Library)")
+        picks = [Pick(m.name, action, float(m.frame)) for m in sorted(action.pose_markers, key=lambda m: m.frame)]
+        if not picks:
+            raise ErikError(
+                f"action {action.name!r} has no pose markers: add one per posture (Action editor ▸ Marker ▸ Add "
+                "Marker) or pick actions instead"
+            )
+    else:
+        chosen = sorted((a for a in bpy.data.actions if getattr(a, "erik_posture", False)), key=lambda a: a.name)
+        picks = [Pick(a.name, a, float(a.frame_range[0])) for a in chosen]
+        if not picks:
+            raise ErikError("no action is ticked 'In Library' (ERIK ▸ Posture Library): tick one per posture")
+    seen: set[str] = set()
+    for p in picks:
+        if p.name in seen:
+            raise ErikError(f"two postures are named {p.name!r}: rename one (postures are found by name)")
+        seen.add(p.name)
+    return picks
+
+
+def library_angles(arm: bpy.types.Object, names: Sequence[str], rm: rigmap.RigMap, picks: Sequence[Pick]) -> FloatArray:
+    """Joint angles (P, n) [rad] of the picked postures (each bone's keyed rotation about its axis)."""
+    out = np.empty((len(picks), len(names)))
+    for i, p in enumerate(picks):
+        basis, _ = rig.keyed_basis(arm, names, p.frame, p.action, actions.slot_for(p.action, arm))
+        out[i] = rm.angles_from_basis(basis)
+    return out
+
+
+def write_posture_library(
+    context: bpy.types.Context, settings: Any, path: str
+) -> tuple[pathlib.Path, list[str], FloatArray]:
+    """Write the picked postures as a Blender USD export of the armature, one frame per posture.
+
+    Frame ``i + 1`` holds posture ``i`` (the chain bones turned about their one axis by
+    the posture's angles; other bones as they stand), and ``erik:sampleNames`` on the
+    animation names them (``erik warp --posture NAME``).
+
+    Returns:
+        ``(path, names, angles (P, n) [rad])``.
+    """
+    arm, names, rm = chain_rig_map(settings)
+    picks = library_picks(settings, arm)
+    angles = library_angles(arm, names, rm, picks)
+    out = _abspath(path, "posture library")
+    frames = np.arange(1, len(picks) + 1)
+    action, slot = actions.new_action(arm, f"{arm.name}.erik_library")
+    try:
+        actions.write_rotation_keys(
+            action, slot, arm, names, frames, np.array([rm.basis_from_angles(a) for a in angles])
+        )
+        with actions.assigned(arm, action, slot):
+            blender_usd_export(context, out, arm, 1, len(picks))
+    finally:
+        bpy.data.actions.remove(action)
+    posture_names = [p.name for p in picks]
+    name_samples(out, posture_names)
+    return out, posture_names, angles
+
+
+def name_samples(path: pathlib.Path, names: Sequence[str]) -> None:
+    """Author ``erik:sampleNames`` (string[], time order) on the file's SkelAnimation prims (docs/usd.md)."""
+    from pxr import Sdf, Usd, UsdSkel  # Blender ships OpenUSD
+
+    stage = Usd.Stage.Open(str(path))
+    anims = [p for p in stage.Traverse() if p.IsA(UsdSkel.Animation)]
+    if not anims:
+        raise ErikError(f"{path}: Blender's export holds no SkelAnimation to name the postures on")
+    for prim in anims:
+        prim.CreateAttribute("erik:sampleNames", Sdf.ValueTypeNames.StringArray, custom=True).Set(list(names))
+    stage.GetRootLayer().Save()
