@@ -245,8 +245,12 @@ def read_usd_source(
         other = "restTransforms" if rule == "bind" else "bindTransforms"
         line = (
             f"{p}: prim {spath}: restTransforms and bindTransforms disagree (joint {names_all[k]!r} by {deg:.3g}°); "
-            f"angle zero is the {'bind' if rule == 'bind' else 'rest'} pose (zero rule {rule!r}), {other} ignored "
-            "(Blender writes the first exported frame into restTransforms)"
+            f"angle zero is the {rule} pose (zero rule {rule!r}), {other} ignored "
+            + (
+                "(Blender writes the first exported frame into restTransforms)"
+                if rule == "bind"
+                else "(a file erik wrote keeps the zero it was written with)"
+            )
         )
         notes.append(line)
         if not prim.HasAttribute("erik:zeroRule"):  # a declared rule (erik wrote the file) is no surprise

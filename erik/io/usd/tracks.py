@@ -2,8 +2,15 @@
 
 ``erik:targetMode`` on the prim says how to read it: ``"orientation"`` (default, the
 prim's world rotation at each time code is the target) or ``"lookAt"`` (its world
-position is a point to look at from the chain's base). A Z-up stage is turned into
-erik's Y-up frame by QAA(X̂, −π/2) (+Z ↦ +Y).
+position is a point to look at from the chain's base).
+
+Frames (docs/usd.md, "Frames"): a track is read in the world of the skeleton it is used
+with. ``up_axis`` is that skeleton's up axis (``RigFrame.up_axis``; "Y" for erik's own
+skeletons and the presets, the default): a track authored with the other up axis is
+turned onto it — Z-up to Y-up by QAA(X̂, −π/2) (+Z ↦ +Y), Y-up to Z-up by QAA(X̂, +π/2)
+— and nothing else is converted. A Z-up track used with a Z-up skeleton (both from one
+Blender scene) is therefore taken as authored, exactly like the same orientations in a
+CSV. ``up_axis=None`` reads the track as authored.
 """
 
 from __future__ import annotations
@@ -24,6 +31,8 @@ from .stage import PathLike, export_stage, new_stage, open_stage, quat_from_gf, 
 
 MODES = ("orientation", "lookAt")
 _Z_TO_Y = (math.cos(-math.pi / 4), math.sin(-math.pi / 4), 0.0, 0.0)
+_Y_TO_Z = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)
+UP_AXES = ("Y", "Z")
 
 
 def _candidates(stage: Any) -> list[Any]:
@@ -49,7 +58,9 @@ def _target_prim(p: pathlib.Path, stage: Any, prim_path: str | None) -> Any:
     return cands[0]
 
 
-def read_targets_usd(path: PathLike, aim: ArrayLike = Y_AXIS, prim_path: str | None = None) -> TargetSet:
+def read_targets_usd(
+    path: PathLike, aim: ArrayLike = Y_AXIS, prim_path: str | None = None, up_axis: str | None = "Y"
+) -> TargetSet:
     """Read the target track of a USD file: one target per time code of the prim's transform.
 
     Args:
@@ -57,9 +68,14 @@ def read_targets_usd(path: PathLike, aim: ArrayLike = Y_AXIS, prim_path: str | N
         aim: End-point pointing axis, shape (3,), for ``lookAt`` mode.
         prim_path: The target prim; default the prim carrying ``erik:targetMode``, else
             the only prim with a time-sampled transform.
+        up_axis: The up axis of the skeleton the track is for ("Y" or "Z";
+            ``rig.frame.up_axis``): a track of the other up axis is turned onto it; None
+            reads it as authored (module docstring).
     Returns:
         TargetSet with ``times_s`` = time code / timeCodesPerSecond.
     """
+    if up_axis not in (*UP_AXES, None):
+        raise ErikError(f"read_targets_usd: up_axis must be 'Y', 'Z' or None, got {up_axis!r}")
     p, stage = open_stage(path)
     prim = _target_prim(p, stage, prim_path)
     where = f"prim {prim.GetPath()}"
@@ -72,7 +88,8 @@ def read_targets_usd(path: PathLike, aim: ArrayLike = Y_AXIS, prim_path: str | N
     if not times:
         raise FileFormatError(p, where, "its transform has no time samples (one target per time code)")
     cache = UsdGeom.XformCache()
-    zup = UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    track_up = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
+    turn = None if up_axis is None or up_axis == track_up else (_Z_TO_Y if track_up == "Z" else _Y_TO_Z)
     rots, pts = [], []
     for tc in times:
         cache.SetTime(Usd.TimeCode(tc))
@@ -86,9 +103,9 @@ def read_targets_usd(path: PathLike, aim: ArrayLike = Y_AXIS, prim_path: str | N
             q = quat_from_gf(Gf.Transform(m).GetRotation().GetQuat())
         except Exception:  # noqa: BLE001 - Gf raises plain errors for degenerate matrices
             raise FileFormatError(p, f"{where}, time code {tc:g}", "transform has no rotation (zero scale?)") from None
-        if zup:
-            q = qmul(_Z_TO_Y, q)
-            pt = qrot(_Z_TO_Y, pt)
+        if turn is not None:
+            q = qmul(turn, q)
+            pt = qrot(turn, pt)
         rots.append(qnormalize(q))
         pts.append(pt)
     names_attr = prim.GetAttribute("erik:targetNames")
