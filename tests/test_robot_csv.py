@@ -207,6 +207,18 @@ def test_same_zero_under_another_rule_name_is_accepted(tmp_path, rng):
     assert check_robot_csv_zero(path, _shifted(rig, 2, 1e-8)) is not None  # below ZERO_TOL_RAD
 
 
+def test_names_ending_in_deg_need_a_degree_file(tmp_path):
+    """A URDF joint named 'wrist_deg' would read back as degrees from a radian header: refused; degrees work."""
+    path = tmp_path / "d.csv"
+    with pytest.raises(ValueError, match=r"\['wrist_deg'\] end in '_deg': a radian header would read as degrees"):
+        write_robot_csv(path, [0.0], [[0.1, 0.2]], ["elbow", "wrist_deg"])
+    assert not path.exists()
+    write_robot_csv(path, [0.0], [[0.1, 0.2]], ["elbow", "wrist_deg"], degrees=True)
+    names, _, a = read_robot_csv(path)
+    assert names == ("elbow", "wrist_deg")
+    np.testing.assert_allclose(a, [[0.1, 0.2]])
+
+
 def test_write_refuses_names_outside_the_rig(tmp_path):
     path = tmp_path / "x.csv"
     with pytest.raises(ValueError, match=r"\['hand'\] are not joints of rig 'tilted_arm'"):

@@ -365,6 +365,14 @@ def test_file_refusals(tmp_path, text, where, message):
         read_urdf(p)
     assert (info.value.where, str(info.value.path)) == (where, str(p))
     assert message in info.value.problem
+    assert "\n" not in str(info.value)
+
+
+def test_malformed_xml_printed_as_file_line_column(tmp_path):
+    p = _write(tmp_path, '<robot name="r">\n  <link name="a">\n</robot>\n')
+    with pytest.raises(FileFormatError) as info:
+        read_urdf(p)
+    assert str(info.value) == f"{p}:3:3: not valid XML: mismatched tag"
 
 
 @pytest.mark.parametrize(

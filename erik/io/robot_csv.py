@@ -86,8 +86,9 @@ def write_robot_csv(
         rig: The rig the angles belong to: its zero (rule, rest rotations, axes of the
             named joints) is recorded in ``# erik-zero`` lines (module docstring).
     Raises:
-        ValueError: on inconsistent shapes, non-finite values or bad names, a name that is
-        not a joint of ``rig`` (nothing is written then).
+        ValueError: on inconsistent shapes, non-finite values or bad names, a radian file
+        with a name ending in ``_deg`` (it would read as degrees), a name that is not a
+        joint of ``rig`` (nothing is written then).
     """
     times = np.asarray(times_s, dtype=np.float64).reshape(-1)
     angles = np.asarray(angles_rad, dtype=np.float64)
@@ -99,6 +100,11 @@ def write_robot_csv(
         raise ParameterError("times_s and angles_rad must be finite")
     if times.size > 1 and not np.all(np.diff(times) > 0):
         raise ParameterError("times_s must be strictly increasing")
+    ambiguous = [n for n in names if n.endswith(_DEG)] if not degrees else []
+    if ambiguous:
+        raise ParameterError(
+            f"joint_names: {ambiguous} end in {_DEG!r}: a radian header would read as degrees; write with degrees=True"
+        )
     meta = RigZero.of_rig(rig, names).lines() if rig is not None else []
     values = np.degrees(angles) if degrees else angles
     header = [_TIME] + [n + _DEG if degrees else n for n in names]

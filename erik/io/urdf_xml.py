@@ -9,8 +9,8 @@ XML schema — a ``<robot>`` of ``<link name>`` and ``<joint name type>`` elemen
 for some forty lines of reading. expat is driven directly rather than through
 ``ElementTree.parse`` because ElementTree's C parser keeps no line numbers: every message
 here names the file, the line and the column (1-based) of the element at fault, and a
-malformed file is reported at expat's own position (the ``ParseError.position`` of
-ElementTree) with expat's own message.
+malformed file is reported as ``file:line:column: not valid XML: <expat's message>`` at
+expat's own position (the ``ParseError.position`` of ElementTree).
 
 Units are the URDF's: metres and radians. An origin's ``rpy`` is fixed-axis roll about X,
 then pitch about Y, then yaw about Z: ``R = Rz(yaw) · Ry(pitch) · Rx(roll)``.
@@ -130,9 +130,12 @@ def _read_xml(path: str) -> tuple[ET.Element, _Lines]:
     try:
         parser.Parse(data, True)
     except xml.parsers.expat.ExpatError as exc:
-        # The same position ElementTree's ParseError.position gives; columns 1-based here.
+        # The same position ElementTree's ParseError.position gives; columns 1-based here. Printed
+        # file:line:column like the USD reader's parse errors; .path stays the file, .where the place.
         msg = xml.parsers.expat.ErrorString(exc.code) if exc.code is not None else str(exc)
-        raise FileFormatError(path, f"line {exc.lineno}, column {exc.offset + 1}", f"not valid XML: {msg}") from None
+        err = FileFormatError(f"{path}:{exc.lineno}:{exc.offset + 1}", "", f"not valid XML: {msg}")
+        err.path, err.where = path, f"line {exc.lineno}, column {exc.offset + 1}"
+        raise err from None
     return builder.close(), lines
 
 
