@@ -20,6 +20,8 @@ from ._options import (
     progress,
     quiet_option,
     removed_note,
+    rig_options,
+    symmetric_option,
     targets_option,
     wrote,
 )
@@ -30,6 +32,8 @@ def _header(plan: AnimatePlan) -> str:
     return (
         f"animate: {plan.keyframes.name} ({plan.skeleton}, {plan.n_keyframes} keyframes) along "
         f"{plan.targets.name} ({plan.n_samples} samples) at {plan.rate_hz:g} Hz, {label}"
+        + ("" if plan.symmetric_endpoint else "; symmetric end-point off")
+        + ("" if plan.target_space == "skeleton" else "; targets in world space")
     )
 
 
@@ -53,8 +57,10 @@ def _summary(s: AnimateSummary) -> str:
 @click.command("animate")
 @click.argument("keyframes", type=click.Path(dir_okay=False, path_type=pathlib.Path))
 @targets_option("Target track over time: a USD file with a time-sampled transform, or a CSV with a time_s column.")
-@out_option(f"Output USD animation {USD_OUT}, one time code per output frame.")
-@csv_option("Also write the robot CSV: time_s and one column per joint (docs/robot.md).")
+@out_option(f"Output USD animation {USD_OUT}, one time code per output frame, onto the keyframes' rig.", required=False)
+@csv_option("Also write the robot CSV: time_s and one column per joint of the chain (docs/robot.md).")
+@rig_options("KEYFRAMES")
+@symmetric_option()
 @degrees_option("Robot CSV angles in degrees (columns *_deg) instead of radians.")
 @click.option(
     "--rate",
@@ -90,8 +96,14 @@ def _summary(s: AnimateSummary) -> str:
 def animate(
     keyframes: pathlib.Path,
     targets_path: pathlib.Path,
-    out: pathlib.Path,
+    out: pathlib.Path | None,
     out_csv: pathlib.Path | None,
+    rig_path: pathlib.Path | None,
+    skeleton_path: pathlib.Path | None,
+    root: str | None,
+    tip: str | None,
+    target_space: str,
+    symmetric_endpoint: bool | None,
     degrees: bool,
     rate_hz: float,
     filter_name: str,
@@ -100,6 +112,10 @@ def animate(
     quiet: bool,
 ) -> None:
     """Warp posture KEYFRAMES (a USD joint animation) along a target track over time.
+
+    KEYFRAMES is a USD joint animation (erik's own, or a Blender export with --rig) or a
+    robot CSV (time_s and the chain's joints) with --skeleton ROBOT.urdf. Targets are
+    the tip bone's orientation in the skeleton's space (--target-space world: the scene).
 
     The keyframe postures are interpolated linearly and the target track is slerped to
     one frame every 1/RATE s over the span of both; each frame is solved by ERIK,
@@ -113,13 +129,19 @@ def animate(
       erik animate assets/animations/lamp6_performance.usda -t assets/targets/look_at.usda -o take.usda --csv take.csv --rate 100
       erik animate assets/animations/lamp6_performance.usda -t assets/targets/look_at.usda -o take.usda --filter Heavy --max-velocity 40
     """  # noqa: E501 (the examples print as they are written)
-    check_usd_and_csv_outputs(out, out_csv, inputs=(keyframes, targets_path))
+    check_usd_and_csv_outputs(out, out_csv, inputs=(keyframes, targets_path, rig_path, skeleton_path))
     with interruptible(out, out_csv):
         summary = run_animate(
             keyframes,
             targets_path,
             out,
             out_csv=out_csv,
+            skeleton=skeleton_path,
+            rig_file=rig_path,
+            root=root,
+            tip=tip,
+            target_space=target_space,
+            symmetric_endpoint=symmetric_endpoint,
             degrees=degrees,
             rate_hz=rate_hz,
             filter_name=filter_name,

@@ -19,6 +19,8 @@ from erik.evaluation.job import FiguresUnavailableError, prepare_evaluation
 from erik.evaluation.options import OptionValueError
 from erik.evaluation.run import samples_per_second
 
+from ._options import symmetric_option, with_symmetric_flag
+
 
 @click.command("evaluate")
 @click.option(
@@ -107,6 +109,7 @@ from erik.evaluation.run import samples_per_second
     help="Give dls* solvers flip_targets=true (the paper's §4.0.4 target flip) unless set by --solver-option.",
 )
 @click.option("--figures/--no-figures", default=True, show_default=True, help="Write PNG figures (needs matplotlib).")
+@symmetric_option()
 def evaluate(
     skeletons: tuple[str, ...],
     solvers: tuple[str, ...],
@@ -122,6 +125,7 @@ def evaluate(
     dls_filter: bool,
     paper_flip: bool,
     figures: bool,
+    symmetric_endpoint: bool | None,
 ) -> None:
     """Run the paper's evaluation: postures × target orientations per skeleton and solver.
 
@@ -134,6 +138,7 @@ def evaluate(
     root = click.get_current_context().find_root().obj or {}
     argv = list(root.get("argv", sys.argv[1:]))
     command = "erik " + " ".join(shlex.quote(a) for a in argv[argv.index("evaluate") :]) if "evaluate" in argv else ""
+    hyper = with_symmetric_flag(hyper, symmetric_endpoint)
     try:  # validates everything before anything is written
         job = prepare_evaluation(
             skeletons, solvers, solver_options, hyperparameter_changes=hyper, posture_steps=posture_steps,

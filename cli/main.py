@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -21,7 +22,13 @@ import click
 from erik._atomic import Terminated
 from erik.errors import ErikError
 
-from . import animate, demo, evaluate, solvers_cmd, stream, warp
+from . import animate, demo, evaluate, rig, solvers_cmd, stream, warp
+from ._options import compile_notice
+
+#: Commands that compile the solver's kernels right after reading their options: the
+#: first-run notice is printed before them (warp and animate print it once their inputs
+#: are read, cli/_options.progress).
+_COMPILING = ("demo", "evaluate")
 
 
 class _Group(click.Group):
@@ -53,11 +60,20 @@ def cli(ctx: click.Context, debug: bool) -> None:
     """erik: expressive inverse kinematics (ERIK) and classic IK solvers."""
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
+    if ctx.invoked_subcommand in _COMPILING:
+        compile_notice()
 
 
-for _module in (demo, evaluate, warp, animate, stream, solvers_cmd):
+for _module in (demo, evaluate, warp, animate, rig, stream, solvers_cmd):
     for _command in _module.COMMANDS:
         cli.add_command(_command)
+
+
+def _show_warning(
+    message: Warning | str, category: type[Warning], filename: str, lineno: int, file: Any = None, line: Any = None
+) -> None:
+    """A warning as one line on stderr, ``erik: warning: <message>`` (no source line)."""
+    click.echo(f"erik: warning: {message}", err=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -67,6 +83,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ``erik: error: …`` with the hint to run ``--help`` — and exit with status 2.
     """
     args = sys.argv[1:] if argv is None else list(argv)
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning
+    try:
+        code = _run(args)
+    finally:
+        warnings.showwarning = shown
+    if argv is not None:
+        return code
+    sys.exit(code)
+
+
+def _run(args: list[str]) -> int:
     try:
         # the arguments as given travel in ctx.obj (erik evaluate records its command line)
         code = cli.main(args=args, prog_name="erik", standalone_mode=False, obj={"argv": args})
@@ -74,8 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except click.exceptions.UsageError as exc:
         if isinstance(exc, getattr(click.exceptions, "NoArgsIsHelpError", ())) and exc.ctx is not None:
             click.echo(exc.ctx.get_help())
-            code = 2
-            return code if argv is not None else sys.exit(code)
+            return 2
         if "--debug" in args:
             raise
         cmd = exc.ctx.command_path if exc.ctx is not None else "erik"
@@ -95,10 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except click.exceptions.Exit as exc:
         code = exc.exit_code
     except SystemExit as exc:
-        code = 0 if exc.code is None else exc.code
-    if argv is not None:
-        return code
-    sys.exit(code)
+        code = 0 if exc.code is None else int(exc.code) if isinstance(exc.code, int) else 1
+    return int(code)
 
 
 if __name__ == "__main__":  # pragma: no cover

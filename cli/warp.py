@@ -19,6 +19,9 @@ from ._options import (
     progress,
     quiet_option,
     removed_note,
+    rig_options,
+    robot_csv_option,
+    symmetric_option,
     targets_option,
     wrote,
 )
@@ -30,6 +33,8 @@ def _header(plan: WarpPlan) -> str:
     return (
         f"warp: {plan.library.name} ({plan.skeleton}, {plan.n_joints} joints): "
         f"{plan.n_postures} postures × {plan.n_targets} targets = {plan.solves} solves"
+        + ("" if plan.symmetric_endpoint else "; symmetric end-point off")
+        + ("" if plan.target_space == "skeleton" else "; targets in world space")
     )
 
 
@@ -49,8 +54,13 @@ def _summary(s: WarpSummary) -> str:
 @click.command("warp")
 @click.argument("library", type=click.Path(dir_okay=False, path_type=pathlib.Path))
 @targets_option("Target set: .csv (w,x,y,z | yaw_deg,pitch_deg,roll_deg | point_x,point_y,point_z) or a USD track.")
-@out_option(f"Output USD animation {USD_OUT}: one time code per (posture, target).")
+@out_option(
+    f"Output USD animation {USD_OUT}: one time code per (posture, target), onto the library's rig.", required=False
+)
 @csv_option("Also write one CSV row per (posture, target): angles and the three errors.")
+@robot_csv_option("Also write a robot CSV of the same frames, 1/FPS s apart, in the chain's joint names (erik stream).")
+@rig_options("LIBRARY")
+@symmetric_option()
 @degrees_option("CSV joint angles in degrees (columns *_deg) instead of radians (*_rad).")
 @click.option("--posture", "only", multiple=True, metavar="NAME", help="Warp only this posture (repeatable).")
 @click.option("--threads", type=click.IntRange(min=1), default=None, help="Solver threads (default: all cores).")
@@ -77,8 +87,15 @@ def _summary(s: WarpSummary) -> str:
 def warp(
     library: pathlib.Path,
     targets_path: pathlib.Path,
-    out: pathlib.Path,
+    out: pathlib.Path | None,
     out_csv: pathlib.Path | None,
+    robot_csv: pathlib.Path | None,
+    rig_path: pathlib.Path | None,
+    skeleton_path: pathlib.Path | None,
+    root: str | None,
+    tip: str | None,
+    target_space: str,
+    symmetric_endpoint: bool | None,
     degrees: bool,
     only: tuple[str, ...],
     threads: int | None,
@@ -90,24 +107,37 @@ def warp(
     """Warp every posture of LIBRARY toward every target orientation.
 
     LIBRARY is a USD posture library (a UsdSkel.Animation whose time samples are the
-    postures; docs/usd.md). All postures × targets are solved in parallel; the USD
-    output holds one time code per (posture, target), with the names of both and the
-    errors as time-sampled erik: attributes. Ends with a summary line: how many
-    converged, mean errors, time.
+    postures; docs/usd.md) — erik's own, or a Blender / Maya export with --rig — or a
+    posture CSV with --skeleton ROBOT.urdf (docs/own-rig.md). Targets are the tip
+    bone's orientation in the skeleton's space (--target-space world: in the scene).
+    All postures × targets are solved in parallel; the USD output holds one time code
+    per (posture, target), with the names of both and the errors as time-sampled erik:
+    attributes. Ends with a summary line: how many converged, mean errors, time.
 
     \b
     Examples:
       erik warp assets/libraries/lamp6_expressive.usda --targets assets/targets/yaw_sweep.csv --out warped.usda
       erik warp assets/libraries/lamp6_expressive.usda -t assets/targets/sphere.csv -o sphere.usda --csv sphere.csv --degrees
       erik warp assets/libraries/lamp6_expressive.usda -t assets/targets/look_at.usda -o look.usda --posture curious --posture shy
+      erik warp arm.usda --rig arm.rig.toml -t targets.csv -o warped.usda
+      erik warp postures.csv --skeleton robot.urdf -t targets.csv --robot-csv robot.csv --no-symmetric-endpoint
     """  # noqa: E501 (the examples print as they are written)
-    check_usd_and_csv_outputs(out, out_csv, inputs=(library, targets_path))
-    with interruptible(out, out_csv):
+    check_usd_and_csv_outputs(
+        out, out_csv, inputs=(library, targets_path, rig_path, skeleton_path), robot_csv=robot_csv
+    )
+    with interruptible(out, out_csv, robot_csv):
         summary = run_warp(
             library,
             targets_path,
             out,
             out_csv=out_csv,
+            robot_csv=robot_csv,
+            skeleton=skeleton_path,
+            rig_file=rig_path,
+            root=root,
+            tip=tip,
+            target_space=target_space,
+            symmetric_endpoint=symmetric_endpoint,
             degrees=degrees,
             only=only,
             threads=threads,

@@ -114,7 +114,11 @@ def _broken_library(tmp_path, edit):
 @pytest.mark.parametrize(
     "make, match",
     [
-        (lambda d: _broken_library(d, lambda pr: pr.RemoveProperty("erik:axes")), "attribute erik:axes: missing"),
+        # issue 13: a skeleton without erik:axes is a foreign one: the fix is a rig file
+        (
+            lambda d: _broken_library(d, lambda pr: pr.RemoveProperty("erik:axes")),
+            "lib.usda: the skeleton does not say everything erik needs (joint 'base_yaw': no ",
+        ),
         (
             lambda d: _broken_library(d, lambda pr: pr.GetAttribute("erik:upperLimits").Set([1.0, 1.0])),
             "erik:upperLimits: has 2 entries, expected 6",
@@ -128,6 +132,8 @@ def test_bad_library_exit_2_one_line_no_output(tmp_path, capsys, make, match):
     assert run("warp", lib, "-t", YAW, "-o", out, "--csv", out_csv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("erik: error: ") and match in err[-1] and "Traceback" not in "".join(err)
+    if "erik needs" in match:
+        assert err[-1].endswith("lib.usda` and pass --rig RIG.toml")
     assert not out.exists() and not out_csv.exists()
     assert {p.name for p in tmp_path.iterdir()} <= {"lib.usda"}  # no output, no temporary file
 

@@ -121,7 +121,8 @@ class RigFile:
         path: The file.
         zero_rule: The rest rule the file was made with (``ZERO_RULES``).
         joints: One ``RigJoint`` per joint name, in the file's order.
-        skeleton: The skeleton file it was made from (as written), or None.
+        skeleton: The skeleton file it was made from (relative to the rig file's folder,
+            as ``write_rig_template`` writes it), or None.
         name: The skeleton's name, or None (the draft's).
         root, tip: The chain's choice as ``--root`` / ``--tip`` take it (USD joint names, URDF
             link names), or None; ``erik.io.rig_loader.load_rig`` passes them to the reader

@@ -84,14 +84,26 @@ def axis_text(a: FloatArray) -> str:
     return _vec(u)
 
 
-def _header(skeleton_path: PathLike, comment: str) -> list[str]:
+def skeleton_reference(skeleton_path: PathLike, rig_path: PathLike) -> str:
+    """The ``skeleton`` key: the skeleton's path relative to the rig file's folder (absolute if none)."""
+    sk = pathlib.Path(skeleton_path)
+    if str(skeleton_path) in ("", ".") or not (sk.suffix and (sk.is_absolute() or sk.exists())):
+        return sk.as_posix()  # a preset name, or a path that does not resolve here
+    try:
+        return pathlib.Path(os.path.relpath(sk.resolve(), pathlib.Path(rig_path).resolve().parent)).as_posix()
+    except ValueError:  # another drive
+        return sk.resolve().as_posix()
+
+
+def _header(skeleton_path: PathLike, comment: str, rig_path: PathLike) -> list[str]:
     lines = ["# erik rig file (docs/own-rig.md)"]
     lines += [f"# {c}".rstrip() for c in comment.splitlines()] if comment else []
     lines += [
         "# Angles in degrees, lengths in the skeleton's own unit. Each axis is in its joint's own",
         '# rest frame (bone-local): "X", "-Y", "Z" … or [x, y, z].',
         f"format = {RIG_FILE_FORMAT}",
-        f"skeleton = {toml_string(pathlib.Path(skeleton_path).as_posix())}",
+        "# the skeleton file it was made from, relative to this file",
+        f"skeleton = {toml_string(skeleton_reference(skeleton_path, rig_path))}",
     ]
     return lines
 
@@ -113,7 +125,8 @@ def _rig_lines(
         "# the rest rule angle zero refers to (docs/own-rig.md, 'Angle zero'); a skeleton read",
         "# with another rule is refused, as every joint's zero would shift",
         f"zero_rule = {toml_string(zero_rule)}",
-        f"# the end-point's segment in the tip's rest frame [rig unit]{end_note}",
+        "# the end-point's segment in the tip's rest frame [rig unit]",
+        *([f"# {end_note}"] if end_note else []),
         f"end_segment = {end}",
         "# the end-point's aim in the tip's rest frame (default: along end_segment)",
         ("# aim_axis = " + '"Y"') if aim is None else f"aim_axis = {axis_text(aim)}",
@@ -141,11 +154,11 @@ def template_end_segment(draft: RigDraft) -> tuple[FloatArray, str]:
     rest +Y (Blender's bone axis) as long as the bone before it (1 for a one-joint chain).
     """
     if draft.end_segment is not None:
-        return np.asarray(draft.end_segment, dtype=np.float64), "; from the skeleton"
+        return np.asarray(draft.end_segment, dtype=np.float64), "from the skeleton"
     n = draft.n_joints
     length = float(np.linalg.norm(draft.rest_translations[n - 1])) if n > 1 else 0.0
     length = length if length > 1e-12 else 1.0
-    note = "; guessed (the skeleton stores no bone length): along the tip's +Y, as long as the bone before it"
+    note = "guessed (the skeleton stores no bone length): along the tip's +Y, as long as the bone before it"
     return np.array([0.0, length, 0.0]), note
 
 
@@ -168,7 +181,8 @@ def write_rig_template(
     Returns the path written.
     """
     end, note = template_end_segment(draft)
-    lines = _header(skeleton_path, f"made by `erik rig init` from {draft.source or pathlib.Path(skeleton_path).name}")
+    made = f"made by `erik rig init` from {draft.source or pathlib.Path(skeleton_path).name}"
+    lines = _header(skeleton_path, made, path)
     lines += ['# A blank axis ("") must be filled in before --rig accepts the file.']
     lines += _rig_lines(
         draft.name,
@@ -210,7 +224,7 @@ def write_rig_file(path: PathLike, rig: Rig, *, skeleton_path: PathLike, comment
     Returns the path written.
     """
     assert rig.aim_axis is not None
-    lines = _header(skeleton_path, comment)
+    lines = _header(skeleton_path, comment, path)
     lines += _rig_lines(
         rig.name,
         rig.names[0],

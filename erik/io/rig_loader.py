@@ -22,7 +22,7 @@ from .._types import ArrayLike, FloatArray
 from ..errors import ErikError, FileFormatError
 from ..rig_draft import RigDraft
 from ..rig_model import Rig
-from .formats import USD_READ_SUFFIXES, suffix_of
+from .formats import CSV_SUFFIXES, USD_READ_SUFFIXES, suffix_of
 from .rig_file import RigFile, read_rig_file
 
 PathLike = str | os.PathLike[str]
@@ -104,6 +104,36 @@ def _draft_of(rig: Rig) -> RigDraft:
     )
 
 
+def read_draft(skeleton_path: PathLike, *, root: str | None = None, tip: str | None = None) -> tuple[RigDraft, Any]:
+    """What a skeleton file says about its chain: ``(draft, source)``, nothing completed yet.
+
+    Args:
+        skeleton_path: A ``.urdf`` (``erik.io.urdf.read_urdf``), a USD file
+            (``erik.io.usd.read_usd_source``), a preset name or a skeleton table (erik's
+            own form, ``Rig.canonical`` with the symmetric end-point declared on, source None).
+        root, tip: The chain's first and last joint (USD joint names; URDF link names).
+    Raises:
+        ErikError: the reader's refusals; a chain choice on a preset or a table.
+    """
+    spec = str(skeleton_path)
+    suffix = suffix_of(spec)
+    if suffix in URDF_SUFFIXES:
+        from .urdf import read_urdf  # lazy: erik.io.urdf only for URDF files
+
+        src: Any = read_urdf(pathlib.Path(spec), root=root, tip=tip)
+        return src.draft, src
+    if suffix in USD_READ_SUFFIXES:
+        from .usd import read_usd_source  # lazy: pxr only for USD files
+
+        src = read_usd_source(pathlib.Path(spec), root=root, tip=tip)
+        return src.draft, src
+    from .skeleton_file import load_skeleton
+
+    if root is not None or tip is not None:
+        raise ErikError(f"{spec}: --root / --tip choose a chain in a USD or URDF skeleton; {spec} is one chain already")
+    return _draft_of(Rig.canonical(load_skeleton(spec), symmetric_endpoint=True)), None
+
+
 def load_rig(
     skeleton_path: PathLike,
     *,
@@ -115,10 +145,10 @@ def load_rig(
 
     Args:
         skeleton_path: A ``.urdf``, a USD file, a preset name (``A`` … ``G``) or a
-            skeleton table (``.json`` / ``.toml``, erik.io.skeleton_file).
+            skeleton table (``.json`` / ``.toml``, erik.io.skeleton_file): ``read_draft``.
         rig_file: A rig file (path or ``RigFile``) to complete the draft (``RigFile.apply``).
         root, tip: The chain's first and last joint (USD joint names; URDF link names);
-            default: the rig file's ``root`` / ``tip``, else the reader's own choice.
+            default: the rig file's ``root`` / ``tip`` (USD and URDF only), else the reader's.
     Returns:
         LoadedRig: presets and skeleton tables in erik's own form (``Rig.canonical``,
         the symmetric end-point declared on, as in the paper's evaluation).
@@ -129,26 +159,117 @@ def load_rig(
     """
     rf = read_rig_file(rig_file) if rig_file is not None and not isinstance(rig_file, RigFile) else rig_file
     spec = str(skeleton_path)
-    suffix = suffix_of(spec)
-    given = root is not None or tip is not None
-    root = root if root is not None else (rf.root if rf is not None else None)
-    tip = tip if tip is not None else (rf.tip if rf is not None else None)
+    if rf is not None and suffix_of(spec) in URDF_SUFFIXES + USD_READ_SUFFIXES:
+        root = root if root is not None else rf.root
+        tip = tip if tip is not None else rf.tip
+    draft, src = read_draft(spec, root=root, tip=tip)
+    return LoadedRig(complete_draft(draft, rf, spec), src)
+
+
+@dataclass(frozen=True, eq=False)
+class Library:
+    """Postures (a library) or keyframes read for a rig (``load_library``).
+
+    Attributes:
+        loaded: The rig and its source.
+        names: One name per posture / keyframe, length P.
+        angles_rad: Joint angles of ``loaded.rig`` [rad], shape (P, n).
+        times_s: Keyframe times [s], shape (P,), or None (a library without times).
+        usd_rig: The ``erik.io.usd.UsdRig`` a USD library was read with (to write results
+            back onto the user's rig), or None.
+    """
+
+    loaded: LoadedRig
+    names: tuple[str, ...]
+    angles_rad: FloatArray
+    times_s: FloatArray | None = None
+    usd_rig: Any = None
+
+    @property
+    def rig(self) -> Rig:
+        return self.loaded.rig
+
+    def usd_rig_for_output(self) -> Any:
+        """The ``erik.io.usd.UsdRig`` to write USD results onto (needs OpenUSD).
+
+        A USD library's own (the user's rig: prim paths, joints, rest transforms); a USD
+        skeleton's of a CSV library; else one made of the rig (a URDF's rest transforms).
+        """
+        if self.usd_rig is not None:
+            return self.usd_rig
+        from .usd import UsdRig  # lazy: pxr only for USD output
+
+        src = self.loaded.source
+        if src is not None and hasattr(src, "chain_tokens"):
+            return UsdRig.from_rig(self.rig, src.prim_path, src.chain_tokens, source=src)
+        return UsdRig.from_rig(self.rig)
+
+
+def _csv_columns(path: str, rig: Rig, names: tuple[str, ...], angles: FloatArray) -> FloatArray:
+    """Columns of a robot CSV brought into ``rig``'s joint order, shape (F, n); a mismatch refused."""
+    missing = [nm for nm in rig.names if nm not in names]
+    extra = [nm for nm in names if nm not in rig.names]
+    if missing or extra:
+        raise FileFormatError(
+            path,
+            "header",
+            f"joint columns must be the chain's joints {', '.join(rig.names)}"
+            + (f"; missing {', '.join(missing)}" if missing else "")
+            + (f"; not in the chain: {', '.join(extra)}" if extra else ""),
+        )
+    return np.asarray(angles, dtype=np.float64)[:, [names.index(nm) for nm in rig.names]]
+
+
+def load_library(
+    library: PathLike,
+    *,
+    skeleton: PathLike | None = None,
+    rig_file: PathLike | RigFile | None = None,
+    root: str | None = None,
+    tip: str | None = None,
+    timed: bool = False,
+) -> Library:
+    """A posture library (or, ``timed``, keyframes) and the rig it is for.
+
+    Args:
+        library: A USD file (its own skeleton and animation: ``UsdSource.read_animation``)
+            or a CSV with ``skeleton`` (a posture CSV, ``erik.io.posture_csv``; ``timed``: a
+            robot CSV with ``time_s``, ``erik.io.robot_csv``) in the chain's joint names.
+        skeleton: The skeleton of a CSV library (a URDF, a USD file, a preset); refused
+            with a USD library, which holds its own.
+        rig_file, root, tip: as ``load_rig``.
+        timed: Keyframes: times are needed (a USD animation's time codes, a CSV's ``time_s``).
+    Raises:
+        ErikError: one line naming the file and the fix.
+    """
+    from .posture_csv import check_library_path
+
+    lib = str(library)
+    check_library_path(lib, skeleton)
+    suffix = suffix_of(lib)
     if suffix in URDF_SUFFIXES:
-        from .urdf import read_urdf  # lazy: erik.io.urdf only for URDF files
+        raise ErikError(f"{lib}: a URDF holds no postures; give a posture CSV as the library and --skeleton {lib}")
+    if suffix in CSV_SUFFIXES:
+        assert skeleton is not None
+        loaded = load_rig(skeleton, rig_file=rig_file, root=root, tip=tip)
+        rig = loaded.rig
+        if timed:
+            from .robot_csv import read_robot_csv
 
-        src: Any = read_urdf(pathlib.Path(spec), root=root, tip=tip)
-        return LoadedRig(complete_draft(src.draft, rf, spec), src)
-    if suffix in USD_READ_SUFFIXES:
-        from .usd import read_usd_source  # lazy: pxr only for USD files
+            cols, times, angles = read_robot_csv(lib)
+            keys = _csv_columns(lib, rig, tuple(cols), angles)
+            return Library(loaded, tuple(f"key_{i:04d}" for i in range(len(keys))), keys, times)
+        from .posture_csv import read_posture_csv
 
-        src = read_usd_source(pathlib.Path(spec), root=root, tip=tip)
-        return LoadedRig(complete_draft(src.draft, rf, spec), src)
-    from .skeleton_file import load_skeleton
-
-    if given:
-        raise ErikError(f"{spec}: --root / --tip choose a chain in a USD or URDF skeleton; {spec} is one chain already")
-    rig = Rig.canonical(load_skeleton(spec), symmetric_endpoint=True)
-    return LoadedRig(rf.apply(_draft_of(rig)) if rf is not None else rig, None)
+        names, postures = read_posture_csv(lib, rig.names)
+        return Library(loaded, tuple(names), postures)
+    if suffix not in USD_READ_SUFFIXES:
+        raise ErikError(f"{lib}: unknown library type {suffix or '(none)'!r}; give a USD file or a CSV (--skeleton)")
+    if skeleton is not None:
+        raise ErikError(f"--skeleton {skeleton}: is for a CSV library; {lib} holds its own skeleton")
+    loaded = load_rig(lib, rig_file=rig_file, root=root, tip=tip)
+    anim = loaded.source.read_animation(loaded.rig)
+    return Library(loaded, tuple(anim.names), np.array(anim.angles_rad), np.array(anim.times_s), anim.rig)
 
 
 def resolve_symmetric_endpoint(rig: Rig, flag: bool | None = None) -> bool:
@@ -164,6 +285,22 @@ def resolve_symmetric_endpoint(rig: Rig, flag: bool | None = None) -> bool:
     if rig.symmetric_endpoint is not None:
         return bool(rig.symmetric_endpoint)
     return False
+
+
+def look_at_aim(rig: Rig) -> FloatArray:
+    """The aim, in the tip's rest frame, that points to look at become orientations with, shape (3,).
+
+    ``Rig.aim_axis`` (declared, or along the end segment); for a rig whose tip rests
+    unrotated (erik's own form, ``M_{n-1}`` = identity) the solver's own aim
+    (``erik.error_function.aim_axis``), as before rig files existed.
+    """
+    from ..error_function import aim_axis
+
+    m = np.asarray(rig.cumulative_rest[-1])
+    if abs(abs(float(m[0])) - 1.0) < 1e-15:
+        return aim_axis(rig.skeleton)
+    assert rig.aim_axis is not None
+    return np.array(rig.aim_axis)
 
 
 def solver_targets(rig: Rig, tip_wxyz: ArrayLike, target_space: str = "skeleton") -> FloatArray:
@@ -189,10 +326,14 @@ def solver_targets(rig: Rig, tip_wxyz: ArrayLike, target_space: str = "skeleton"
 __all__ = [
     "TARGET_SPACES",
     "URDF_SUFFIXES",
+    "Library",
     "LoadedRig",
     "complete_draft",
     "is_urdf",
+    "load_library",
+    "look_at_aim",
     "load_rig",
+    "read_draft",
     "resolve_symmetric_endpoint",
     "solver_targets",
 ]

@@ -21,14 +21,14 @@ import numpy as np
 
 from .._atomic import atomic_path, clean_output_folders
 from .._types import ArrayLike, BoolArray, FloatArray
-from ..error_function import aim_axis
 from ..errors import ErikError
+from ..io.rig_loader import load_library, look_at_aim, solver_targets
 from ..io.targets import TargetSet, read_targets
 from ..motion_filter import DEFAULT_PRESET, FilterParams, MotionFilter, get_preset
 from ..motion_filter import DEFAULT_RATE_HZ as DEFAULT_RATE_HZ
 from ..skeleton import Skeleton
 from ..solver import Solver
-from .warp import Progress
+from .warp import Progress, solver_for
 
 #: ``erik animate``'s motion-filter preset when not given (its output rate [Hz] when not
 #: given is ``DEFAULT_RATE_HZ``): the motion filter's own defaults.
@@ -86,6 +86,9 @@ class AnimatePlan:
         frames: Output frames F.
         removed_temporaries: Temporary files of killed runs removed from the output
             folders at start (``erik._atomic.clean_output_folders``).
+        symmetric_endpoint: Whether the solves count the end-point rolled 180° about its
+            aim as reached (flag > rig > off, docs/own-rig.md).
+        target_space: "skeleton" or "world".
     """
 
     keyframes: pathlib.Path
@@ -97,6 +100,8 @@ class AnimatePlan:
     filter_name: str | None
     frames: int
     removed_temporaries: tuple[pathlib.Path, ...] = ()
+    symmetric_endpoint: bool = True
+    target_space: str = "skeleton"
 
 
 @dataclass(frozen=True)
@@ -276,40 +281,48 @@ def animate(
 
 
 def write_outputs(
-    out_usd: str | pathlib.Path,
+    out_usd: str | pathlib.Path | None,
     out_csv: str | pathlib.Path | None,
     skeleton: Skeleton,
     run: AnimateRun,
     degrees: bool = False,
     rig: Any = None,
+    tip_targets: ArrayLike | None = None,
 ) -> None:
-    """USD animation (time code = time · rate) and, optionally, the robot CSV; both or neither.
+    """USD animation (time code = time · rate) and the robot CSV, those asked for; all or none.
 
-    ``rig`` (``JointAnimation.rig`` of the keyframes) writes onto their joints and rest transforms.
+    ``rig`` (``JointAnimation.rig`` of the keyframes) writes onto their joints and rest
+    transforms. ``erik:target`` holds ``tip_targets`` (the tip's target orientation in the
+    skeleton's space, (F, 4); default the solver's targets).
     """
     from ..io.robot_csv import write_robot_csv
-    from ..io.usd import write_joint_animation
 
     with ExitStack() as stack:
-        tmp_usd = stack.enter_context(atomic_path(out_usd))
-        write_joint_animation(
-            tmp_usd,
-            skeleton,
-            run.filtered_rad,
-            names=[f"frame_{i:05d}" for i in range(len(run))],
-            time_codes=run.times_s * run.rate_hz,
-            time_codes_per_second=run.rate_hz,
-            frame_data={
-                "erik:target": run.targets_wxyz,
-                "erik:error": run.error,
-                "erik:orientationError": run.orientation_error,
-                "erik:postureError": run.posture_error,
-                "erik:converged": run.converged,
-            },
-            stage_data={"erik:kind": "animation", "erik:filter": "none" if run.params is None else repr(run.params)},
-            doc=f"erik animate on {skeleton.name!r}: {len(run)} frames at {run.rate_hz:g} Hz (docs/warp.md)",
-            rig=rig,
-        )
+        if out_usd is not None:
+            from ..io.usd import write_joint_animation
+
+            tmp_usd = stack.enter_context(atomic_path(out_usd))
+            write_joint_animation(
+                tmp_usd,
+                skeleton,
+                run.filtered_rad,
+                names=[f"frame_{i:05d}" for i in range(len(run))],
+                time_codes=run.times_s * run.rate_hz,
+                time_codes_per_second=run.rate_hz,
+                frame_data={
+                    "erik:target": run.targets_wxyz if tip_targets is None else np.asarray(tip_targets),
+                    "erik:error": run.error,
+                    "erik:orientationError": run.orientation_error,
+                    "erik:postureError": run.posture_error,
+                    "erik:converged": run.converged,
+                },
+                stage_data={
+                    "erik:kind": "animation",
+                    "erik:filter": "none" if run.params is None else repr(run.params),
+                },
+                doc=f"erik animate on {skeleton.name!r}: {len(run)} frames at {run.rate_hz:g} Hz (docs/warp.md)",
+                rig=rig,
+            )
         if out_csv is not None:
             tmp_csv = stack.enter_context(atomic_path(out_csv))
             write_robot_csv(tmp_csv, run.times_s, run.filtered_rad, skeleton.names, degrees=degrees)
@@ -318,7 +331,7 @@ def write_outputs(
 def run_animate(
     keyframes: pathlib.Path,
     targets: pathlib.Path,
-    out: pathlib.Path,
+    out: pathlib.Path | None,
     *,
     out_csv: pathlib.Path | None = None,
     degrees: bool = False,
@@ -326,46 +339,72 @@ def run_animate(
     filter_name: str = DEFAULT_FILTER,
     max_velocity_deg: float | None = None,
     max_acceleration_deg: float | None = None,
+    skeleton: pathlib.Path | None = None,
+    rig_file: pathlib.Path | None = None,
+    root: str | None = None,
+    tip: str | None = None,
+    target_space: str = "skeleton",
+    symmetric_endpoint: bool | None = None,
     solving: Callable[[AnimatePlan], AbstractContextManager[Progress | None]] | None = None,
 ) -> AnimateSummary:
     """``erik animate``: keyframes along a target track → filtered USD animation (+ robot CSV).
 
     Args:
-        keyframes: USD joint animation of posture keyframes (docs/usd.md).
-        targets: Target track with times: USD, or a CSV with a ``time_s`` column.
-        out: USD animation to write, one time code per output frame.
-        out_csv: Also write the robot CSV (docs/robot.md).
+        keyframes: USD joint animation of posture keyframes (docs/usd.md; a foreign export
+            with ``rig_file``), or a robot CSV (``time_s`` + the chain's joints) with ``skeleton``.
+        targets: Target track with times: USD, or a CSV with a ``time_s`` column; the tip
+            bone's (tip link's) orientations in ``target_space``.
+        out: USD animation to write, one time code per output frame (None: none).
+        out_csv: Also write the robot CSV (docs/robot.md), in the chain's joint names.
         degrees: Robot CSV angles in degrees.
         rate_hz: Output rate [Hz].
         filter_name, max_velocity_deg, max_acceleration_deg: as ``filter_params``.
+        skeleton, rig_file, root, tip: as ``erik.io.rig_loader.load_library``.
+        target_space: "skeleton" (default) or "world" (``erik.io.rig_loader.solver_targets``).
+        symmetric_endpoint: The CLI flag (None: the rig's declaration, else off).
         solving: Called once the inputs are read and the solver is built; the context
             it returns spans the solves and yields an optional ``progress`` callable.
     Returns:
         AnimateSummary (the files are written).
     """
-    from ..io import usd
-
     params = filter_params(filter_name, max_velocity_deg, max_acceleration_deg)
     t_start = time.perf_counter()
-    removed = clean_output_folders(out, out_csv)
-    keys = usd.read_joint_animation(keyframes)
-    sk = keys.skeleton
-    track = read_targets(targets, aim=aim_axis(sk))
-    solver = Solver(sk)
+    outputs = tuple(p for p in (out, out_csv) if p is not None)
+    if not outputs:
+        raise ErikError("nothing to write: give --out (a USD file) or a CSV output (--csv)")
+    removed = clean_output_folders(*outputs)
+    keys = load_library(keyframes, skeleton=skeleton, rig_file=rig_file, root=root, tip=tip, timed=True)
+    assert keys.times_s is not None
+    rig = keys.rig
+    sk = rig.skeleton
+    given = read_targets(targets, aim=look_at_aim(rig))
+    # τ = W⁻¹ q · M⁻¹ commutes with the slerp between samples (docs/own-rig.md, "Frames")
+    track = TargetSet(given.names, solver_targets(rig, given.wxyz, target_space), given.times_s, given.source)
+    solver = solver_for(rig, symmetric_endpoint)
     plan = AnimatePlan(
         keyframes,
         targets,
         sk.name,
-        len(keys),
+        len(keys.names),
         len(track),
         rate_hz,
         None if params is None else filter_name,
         len(frame_times(*animation_span(keys.times_s, track.times_s), rate_hz)),
         removed,
+        solver.hyperparameters.symmetric_endpoint,
+        target_space,
     )
     with solving(plan) if solving is not None else nullcontext(None) as progress:
         run = animate(solver, keys.times_s, keys.angles_rad, track, rate_hz, params, progress=progress)
-    write_outputs(out, out_csv, sk, run, degrees=degrees, rig=keys.rig)
+    write_outputs(
+        out,
+        out_csv,
+        sk,
+        run,
+        degrees=degrees,
+        rig=keys.usd_rig_for_output() if out is not None else None,
+        tip_targets=rig.tip_orientation(run.targets_wxyz),
+    )
     F = len(run)
     hp = solver.hyperparameters
     speed = float(np.abs(np.diff(run.filtered_rad, axis=0)).max() / (1.0 / run.rate_hz)) if F > 1 else 0.0
@@ -383,5 +422,5 @@ def run_animate(
         max_speed=None if params is None else speed,
         velocity_limit=None if params is None else params.max_velocity,
         total_seconds=time.perf_counter() - t_start,
-        outputs=(out,) if out_csv is None else (out, out_csv),
+        outputs=outputs,
     )

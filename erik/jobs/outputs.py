@@ -47,15 +47,26 @@ def check_output(
 
 
 def check_usd_and_csv_outputs(
-    out: pathlib.Path, out_csv: pathlib.Path | None, inputs: Iterable[pathlib.Path | None]
+    out: pathlib.Path | None,
+    out_csv: pathlib.Path | None,
+    inputs: Iterable[pathlib.Path | None],
+    robot_csv: pathlib.Path | None = None,
 ) -> None:
-    """``--out`` (a USD file) and the optional ``--csv`` of ``erik warp`` / ``erik animate``."""
+    """``--out`` (a USD file), ``--csv`` and ``--robot-csv`` of ``erik warp`` / ``erik animate``.
+
+    At least one of them is needed (``--out`` may be left out when a CSV is written, e.g.
+    for a URDF robot); no two name the same file.
+    """
     inputs = tuple(inputs)
-    check_output(out, USD_WRITE_SUFFIXES, "--out", inputs=inputs)
-    if out_csv is not None:
-        check_output(out_csv, CSV_SUFFIXES, "--csv", inputs=inputs)
-        if out_csv.resolve() == out.resolve():
-            raise ErikError("--csv and --out name the same file")
+    given = [(o, p) for o, p in (("--out", out), ("--csv", out_csv), ("--robot-csv", robot_csv)) if p is not None]
+    if not given:
+        raise ErikError("nothing to write: give --out (a USD file) or a CSV output (--csv)")
+    for opt, path in given:
+        check_output(path, USD_WRITE_SUFFIXES if opt == "--out" else CSV_SUFFIXES, opt, inputs=inputs)
+    for i, (oa, pa) in enumerate(given):
+        for ob, pb in given[i + 1 :]:
+            if pa.resolve() == pb.resolve():
+                raise ErikError(f"{ob} and {oa} name the same file")
 
 
 def wrote(outputs: tuple[pathlib.Path, ...]) -> str:

@@ -19,12 +19,14 @@ import numpy as np
 from .._atomic import atomic_path, clean_output_folders
 from .._jit import set_num_threads
 from .._types import AnyArray, ArrayLike, FloatArray, IntArray
-from ..error_function import aim_axis
 from ..errors import ErikError
 from ..hyperparameters import Hyperparameters
+from ..io.rig_loader import load_library, look_at_aim, resolve_symmetric_endpoint, solver_targets
+from ..io.robot_csv import write_robot_csv
 from ..io.targets import read_targets
 from ..io.warp_csv import write_warp_csv as write_warp_csv
 from ..result import BatchResult
+from ..rig_model import Rig
 from ..skeleton import Skeleton
 from ..solver import Solver
 
@@ -70,6 +72,9 @@ class WarpPlan:
         n_targets: Target orientations.
         removed_temporaries: Temporary files of killed runs removed from the output
             folders at start (``erik._atomic.clean_output_folders``).
+        symmetric_endpoint: Whether the solves count the end-point rolled 180° about its
+            aim as reached (``resolve_symmetric_endpoint``: flag > rig > off).
+        target_space: "skeleton" or "world" (docs/own-rig.md, "Frames").
     """
 
     library: pathlib.Path
@@ -78,6 +83,8 @@ class WarpPlan:
     n_postures: int
     n_targets: int
     removed_temporaries: tuple[pathlib.Path, ...] = ()
+    symmetric_endpoint: bool = True
+    target_space: str = "skeleton"
 
     @property
     def solves(self) -> int:
@@ -99,7 +106,7 @@ class WarpSummary:
         solve_seconds: Wall-clock time of the solves alone [s].
         threads: numba threads used.
         total_seconds: Wall-clock time of the whole job, reading and writing included [s].
-        outputs: The files written: the USD animation, then the CSV if any.
+        outputs: The files written: the USD animation, the CSV, the robot CSV (those asked for).
     """
 
     plan: WarpPlan
@@ -242,7 +249,8 @@ def write_warp_usd(
 
     Every frame carries time-sampled ``erik:postureName``, ``erik:targetName``,
     ``erik:target`` (quatd), ``erik:error``, ``erik:orientationError``,
-    ``erik:postureError`` and ``erik:converged`` on the Animation prim, and
+    ``erik:postureError`` and ``erik:converged`` on the Animation prim (``erik:target``:
+    the tip's target orientation in the skeleton's space, docs/own-rig.md), and
     ``erik:sampleNames`` reads ``"<posture>|<target>"``. ``rig`` (``JointAnimation.rig``
     of the library) writes onto the library's own joints and rest transforms.
     """
@@ -279,7 +287,7 @@ def write_warp_usd(
 
 
 def write_outputs(
-    out_usd: str | pathlib.Path,
+    out_usd: str | pathlib.Path | None,
     out_csv: str | pathlib.Path | None,
     skeleton: Skeleton,
     posture_names: Sequence[str],
@@ -289,67 +297,118 @@ def write_outputs(
     degrees: bool = False,
     fps: float = DEFAULT_FPS,
     rig: Any = None,
+    robot_csv: str | pathlib.Path | None = None,
 ) -> None:
-    """Write the USD (and CSV) output; both appear together or neither does."""
+    """Write the USD, CSV and robot CSV outputs asked for; all appear together or none does.
+
+    The robot CSV (docs/robot.md; ``erik stream`` plays it) holds one row per frame of the
+    USD output, ``time_s`` = (frame − 1) / ``fps``, one column per joint of the chain.
+    """
     with ExitStack() as stack:
-        tmp_usd = stack.enter_context(atomic_path(out_usd))
-        write_warp_usd(tmp_usd, skeleton, posture_names, target_names, targets_wxyz, run, fps, rig)
+        if out_usd is not None:
+            tmp_usd = stack.enter_context(atomic_path(out_usd))
+            write_warp_usd(tmp_usd, skeleton, posture_names, target_names, targets_wxyz, run, fps, rig)
         if out_csv is not None:
             tmp_csv = stack.enter_context(atomic_path(out_csv))
             write_warp_csv(tmp_csv, skeleton, posture_names, target_names, run, degrees)
+        if robot_csv is not None:
+            tmp_robot = stack.enter_context(atomic_path(robot_csv))
+            angles = run.result.angles.reshape(-1, skeleton.n_joints)
+            write_robot_csv(tmp_robot, np.arange(len(angles)) / fps, angles, skeleton.names, degrees=degrees)
+
+
+def solver_for(
+    rig: Rig,
+    symmetric_endpoint: bool | None = None,
+    threshold: float | None = None,
+    posture_weight: float | None = None,
+) -> Solver:
+    """ERIK for ``rig``: the symmetric end-point by ``resolve_symmetric_endpoint`` (flag > rig > off)."""
+    hp = Hyperparameters(symmetric_endpoint=resolve_symmetric_endpoint(rig, symmetric_endpoint))
+    if threshold is not None:
+        hp = hp.replace(threshold=threshold)
+    if posture_weight is not None:
+        hp = hp.replace(posture_weight=posture_weight)
+    return Solver(rig.skeleton, hp)
 
 
 def run_warp(
     library: pathlib.Path,
     targets: pathlib.Path,
-    out: pathlib.Path,
+    out: pathlib.Path | None,
     *,
     out_csv: pathlib.Path | None = None,
+    robot_csv: pathlib.Path | None = None,
     degrees: bool = False,
     only: Sequence[str] = (),
     threads: int | None = None,
     threshold: float | None = None,
     posture_weight: float | None = None,
     fps: float = DEFAULT_FPS,
+    skeleton: pathlib.Path | None = None,
+    rig_file: pathlib.Path | None = None,
+    root: str | None = None,
+    tip: str | None = None,
+    target_space: str = "skeleton",
+    symmetric_endpoint: bool | None = None,
     solving: Callable[[WarpPlan], AbstractContextManager[Progress | None]] | None = None,
 ) -> WarpSummary:
-    """``erik warp``: read a posture library and a target set, solve P × T, write USD (+ CSV).
+    """``erik warp``: read a posture library and a target set, solve P × T, write USD / CSV / robot CSV.
 
     Args:
-        library: USD posture library (docs/usd.md).
-        targets: Target set, ``.csv`` or USD (``erik.io.targets.read_targets``).
-        out: USD animation to write, one time code per (posture, target).
+        library: USD posture library (docs/usd.md; a foreign export with ``rig_file``), or a
+            posture CSV with ``skeleton`` (docs/own-rig.md).
+        targets: Target set, ``.csv`` or USD (``erik.io.targets.read_targets``): the tip
+            bone's (tip link's) orientations in ``target_space``.
+        out: USD animation to write, one time code per (posture, target), onto the
+            library's own rig (None: no USD output).
         out_csv: Also write one CSV row per (posture, target).
+        robot_csv: Also write a robot CSV of the same frames (``erik stream`` plays it).
         degrees: CSV angles in degrees.
         only: Warp only the postures of these names.
         threads: numba threads (None: as they are).
         threshold, posture_weight: Override ``Hyperparameters`` fields (None: the default).
-        fps: timeCodesPerSecond of the USD output.
+        fps: timeCodesPerSecond of the USD output (and the robot CSV's frame rate).
+        skeleton, rig_file, root, tip: as ``erik.io.rig_loader.load_library``.
+        target_space: "skeleton" (default) or "world" (``erik.io.rig_loader.solver_targets``).
+        symmetric_endpoint: The CLI flag (None: the rig's declaration, else off).
         solving: Called once the inputs are read and the solver is built; the context
             it returns spans the solves and yields an optional ``progress`` callable.
     Returns:
         WarpSummary (the files are written).
     """
-    from ..io import usd
-
     t_start = time.perf_counter()
-    removed = clean_output_folders(out, out_csv)
-    lib = usd.read_joint_animation(library)
-    skeleton = lib.skeleton
+    outputs = tuple(p for p in (out, out_csv, robot_csv) if p is not None)
+    if not outputs:
+        raise ErikError("nothing to write: give --out (a USD file) or a CSV output (--csv, --robot-csv)")
+    removed = clean_output_folders(*outputs)
+    lib = load_library(library, skeleton=skeleton, rig_file=rig_file, root=root, tip=tip)
+    rig = lib.rig
     names, postures = select_postures(lib.names, lib.angles_rad, only, str(library))
-    target_set = read_targets(targets, aim=aim_axis(skeleton))
-    hp = Hyperparameters()
-    if threshold is not None:
-        hp = hp.replace(threshold=threshold)
-    if posture_weight is not None:
-        hp = hp.replace(posture_weight=posture_weight)
+    target_set = read_targets(targets, aim=look_at_aim(rig))
+    tip_q = rig.frame.world_to_skeleton(target_set.wxyz) if target_space == "world" else target_set.wxyz
+    tau = solver_targets(rig, target_set.wxyz, target_space)
     use_threads(threads)
-    solver = Solver(skeleton, hp)
-    plan = WarpPlan(library, skeleton.name, skeleton.n_joints, len(names), len(target_set), removed)
+    solver = solver_for(rig, symmetric_endpoint, threshold, posture_weight)
+    hp = solver.hyperparameters
+    sk = rig.skeleton
+    plan = WarpPlan(
+        library, sk.name, sk.n_joints, len(names), len(target_set), removed, hp.symmetric_endpoint, target_space
+    )
     with solving(plan) if solving is not None else nullcontext(None) as progress:
-        run = warp(solver, postures, target_set.wxyz, progress=progress)
+        run = warp(solver, postures, tau, progress=progress)
     write_outputs(
-        out, out_csv, skeleton, names, target_set.names, target_set.wxyz, run, degrees=degrees, fps=fps, rig=lib.rig
+        out,
+        out_csv,
+        sk,
+        names,
+        target_set.names,
+        tip_q,
+        run,
+        degrees=degrees,
+        fps=fps,
+        rig=lib.usd_rig_for_output() if out is not None else None,
+        robot_csv=robot_csv,
     )
     b = run.result
     return WarpSummary(
@@ -363,5 +422,5 @@ def run_warp(
         solve_seconds=run.seconds,
         threads=run.threads,
         total_seconds=time.perf_counter() - t_start,
-        outputs=(out,) if out_csv is None else (out, out_csv),
+        outputs=outputs,
     )
