@@ -162,7 +162,8 @@ def test_float32_noise_is_accepted_and_renormalised(tmp_path):
         (
             [_mat(last=0.9999)],
             r"f\.usda: prim /World/Obj/Skel, attribute restTransforms\[0\]: has a projective part "
-            r"\(last column off \[0, 0, 0, 1\] by 0\.0001, float32 tolerance 1e-06\)$",
+            r"\(last column off \[0, 0, 0, 1\] by 0\.0001, float32 tolerance 1e-06\); "
+            r"erik needs rotation \+ translation$",
         ),
         (
             [_mat(scale=1.01)],
@@ -300,7 +301,10 @@ def test_a_rotation_off_the_axis_is_refused_with_joint_time_and_degrees(tmp_path
 
 def test_other_refusals_name_the_cause_and_the_fix(tmp_path):
     path = _file(tmp_path, ["a/b"], rest=[_mat()], name="orphan.usda")
-    with pytest.raises(FileFormatError, match=r"joints\[0\]: 'a/b': its parent joint 'a' is not in joints$"):
+    with pytest.raises(
+        FileFormatError,
+        match=r"joints\[0\]: 'a/b': its parent joint 'a' is not in joints \(list every joint of the path\)$",
+    ):
         usd.read_usd_source(path)
     path = _file(tmp_path, ["a"], rest=[_mat()], extra='custom token erik:zeroRule = "pose"', name="zr.usda")
     with pytest.raises(FileFormatError, match=r"attribute erik:zeroRule: must be 'rest' or 'bind', got 'pose'$"):

@@ -52,7 +52,8 @@ def rigid(p: pathlib.Path, m: Any, where: str) -> tuple[FloatArray, FloatArray]:
         raise FileFormatError(
             p,
             where,
-            f"has a projective part (last column off [0, 0, 0, 1] by {proj:.3g}, float32 tolerance {RIGID_TOL:g})",
+            f"has a projective part (last column off [0, 0, 0, 1] by {proj:.3g}, float32 tolerance {RIGID_TOL:g}); "
+            "erik needs rotation + translation",
         )
     if err <= 1e-9 and proj <= 1e-9 and hasattr(m, "ExtractRotationQuat"):
         q = quat_from_gf(m.ExtractRotationQuat())  # double-precision files (erik's own) read exactly as before
@@ -78,7 +79,9 @@ def joint_parents(p: pathlib.Path, tokens: Sequence[str], where: str) -> list[in
             continue
         up = tok.rsplit("/", 1)[0]
         if up not in index:
-            raise FileFormatError(p, f"{where}[{k}]", f"{tok!r}: its parent joint {up!r} is not in joints")
+            raise FileFormatError(
+                p, f"{where}[{k}]", f"{tok!r}: its parent joint {up!r} is not in joints (list every joint of the path)"
+            )
         parents.append(index[up])
     return parents
 
