@@ -89,7 +89,13 @@ def _only_selected(context: bpy.types.Context, objects: Sequence[bpy.types.Objec
 
 
 def blender_usd_export(
-    context: bpy.types.Context, path: pathlib.Path, arm: bpy.types.Object, start: int, end: int
+    context: bpy.types.Context,
+    path: pathlib.Path,
+    arm: bpy.types.Object,
+    start: int,
+    end: int,
+    *,
+    animation: bool = True,
 ) -> pathlib.Path:
     """Blender's own USD export of ``arm`` (and the objects parented to it), frames ``start`` … ``end``.
 
@@ -102,7 +108,7 @@ def blender_usd_export(
         res = bpy.ops.wm.usd_export(
             filepath=str(path),
             selected_objects_only=True,
-            export_animation=True,
+            export_animation=animation,
             export_armatures=True,
             only_deform_bones=False,
         )
@@ -225,42 +231,45 @@ def library_angles(arm: bpy.types.Object, names: Sequence[str], rm: rigmap.RigMa
 def write_posture_library(
     context: bpy.types.Context, settings: Any, path: str
 ) -> tuple[pathlib.Path, list[str], FloatArray]:
-    """Write the picked postures as a Blender USD export of the armature, one frame per posture.
+    """Write the picked postures onto the user's rig as a USD posture library, one time code per posture.
 
-    Frame ``i + 1`` holds posture ``i`` (the chain bones turned about their one axis by
-    the posture's angles; other bones as they stand), and ``erik:sampleNames`` on the
-    animation names them (``erik warp --posture NAME``).
+    Blender's own export of the armature (its joints, rest and bind transforms, object
+    transform, up axis, units) is read back (``erik.io.usd.read_usd_source``) and the
+    postures are written onto it (``erik.io.usd.write_joint_animation(..., source=)``):
+    time code ``i + 1`` holds posture ``i`` (the chain bones turned about their one axis),
+    ``erik:sampleNames`` names them (``erik warp --posture NAME``).
 
     Returns:
         ``(path, names, angles (P, n) [rad])``.
     """
+    import tempfile
+
+    from erik.io import usd
+
     arm, names, rm = chain_rig_map(settings)
     picks = library_picks(settings, arm)
     angles = library_angles(arm, names, rm, picks)
     out = _abspath(path, "posture library")
-    frames = np.arange(1, len(picks) + 1)
-    action, slot = actions.new_action(arm, f"{arm.name}.erik_library")
-    try:
-        actions.write_rotation_keys(
-            action, slot, arm, names, frames, np.array([rm.basis_from_angles(a) for a in angles])
+    rig_out = export_rig(rm)
+    with tempfile.TemporaryDirectory(prefix="erik_library_") as tmp:
+        base = blender_usd_export(context, pathlib.Path(tmp) / "armature.usda", arm, 1, 1, animation=False)
+        src = usd.read_usd_source(base, root=rig_out.names[0], tip=rig_out.names[-1])
+        # the file's own rest transforms (float32) with the chain's axes, limits and declarations
+        onto = dataclasses.replace(
+            rig_out,
+            rest_rotations=src.draft.rest_rotations,
+            rest_translations=src.draft.rest_translations,
+            frame=src.draft.frame,
         )
-        with actions.assigned(arm, action, slot):
-            blender_usd_export(context, out, arm, 1, len(picks))
-    finally:
-        bpy.data.actions.remove(action)
-    posture_names = [p.name for p in picks]
-    name_samples(out, posture_names)
-    return out, posture_names, angles
-
-
-def name_samples(path: pathlib.Path, names: Sequence[str]) -> None:
-    """Author ``erik:sampleNames`` (string[], time order) on the file's SkelAnimation prims (docs/usd.md)."""
-    from pxr import Sdf, Usd, UsdSkel  # Blender ships OpenUSD
-
-    stage = Usd.Stage.Open(str(path))
-    anims = [p for p in stage.Traverse() if p.IsA(UsdSkel.Animation)]
-    if not anims:
-        raise ErikError(f"{path}: Blender's export holds no SkelAnimation to name the postures on")
-    for prim in anims:
-        prim.CreateAttribute("erik:sampleNames", Sdf.ValueTypeNames.StringArray, custom=True).Set(list(names))
-    stage.GetRootLayer().Save()
+        fps = context.scene.render.fps / context.scene.render.fps_base
+        usd.write_joint_animation(
+            out,
+            onto,
+            angles,
+            names=[p.name for p in picks],
+            time_codes=np.arange(1.0, len(picks) + 1.0),
+            time_codes_per_second=fps,
+            doc=f"ERIK posture library of Blender armature {arm.name!r} ({len(picks)} postures)",
+            source=src,
+        )
+    return out, [p.name for p in picks], angles
