@@ -221,3 +221,65 @@ def test_chain_errors(rng):
     specs[1] = rigmap.BoneSpec(**{**specs[1].__dict__, "tail": specs[1].rest_matrix[:3, 3]})
     with pytest.raises(erik.SkeletonError, match="zero length"):
         rigmap.build_rig_map(specs)
+
+
+# --- the chain as erik.rig_model.Rig (issue 13 item 1: one rig model) --------------------------
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 7), connected=st.booleans())
+def test_rig_fields_are_the_bones_rest_frames(seed, n, connected):
+    """R_k = Rest_{k-1}⁻¹ Rest_k, t_k = Rest_{k-1}⁻¹ (head_k − head_{k-1}), e = the tip bone's tail, aim +Y."""
+    rng = np.random.default_rng(seed)
+    specs, axes = random_chain(rng, n, connected)
+    r = rigmap.build_rig_map(specs, symmetric_endpoint=False).rig
+    for k, spec in enumerate(specs):
+        rest = spec.rest_matrix
+        parent = specs[k - 1].rest_matrix if k else np.eye(4)
+        local = np.linalg.inv(parent) @ rest  # the bone's rest transform in its parent's rest frame
+        assert np.allclose(rot_matrix(r.rest_rotations[k]), local[:3, :3], atol=1e-9)
+        assert np.allclose(r.rest_translations[k], local[:3, 3], atol=1e-9)
+        assert np.allclose(r.local_axes[k], UNIT[axes[k]])
+    tail_local = np.linalg.inv(specs[-1].rest_matrix) @ np.append(specs[-1].tail, 1.0)
+    assert np.allclose(r.end_segment, tail_local[:3], atol=1e-9)
+    assert np.allclose(r.end_segment[[0, 2]], 0.0, atol=1e-9) and r.end_segment[1] > 0  # along the bone's +Y
+    assert np.allclose(r.aim_axis, (0.0, 1.0, 0.0))
+    assert r.symmetric_endpoint is False and r.zero_rule == "bind"
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 7), connected=st.booleans())
+def test_erik_forward_kinematics_on_the_rig_is_blenders_pose(seed, n, connected):
+    """erik's FK on Rig.skeleton (Ω_k · M_k, ρ_k) = Blender's 4×4 pose chain = Rig.forward."""
+    rng = np.random.default_rng(seed)
+    specs, axes = random_chain(rng, n, connected)
+    rm = rigmap.build_rig_map(specs)
+    angles = rng.uniform(-math.pi, math.pi, n)
+    poses = blender_pose(specs, axes, angles)
+    fk = erik.forward_kinematics(rm.skeleton, angles)
+    head0 = specs[0].rest_matrix[:3, 3]
+    for k in range(n):
+        omega_m = R.quat_multiply(fk.orientations[k], rm.rig.cumulative_rest[k])
+        assert np.allclose(rot_matrix(omega_m), poses[k][:3, :3], atol=1e-9)
+        assert np.allclose(fk.positions[k] + head0, poses[k][:3, 3], atol=1e-9)
+    tip_q, end = rm.rig.forward(angles)
+    assert np.allclose(rot_matrix(tip_q), poses[-1][:3, :3], atol=1e-9)
+    tail_pose = poses[-1] @ np.linalg.inv(specs[-1].rest_matrix) @ np.append(specs[-1].tail, 1.0)
+    assert np.allclose(end, tail_pose[:3], atol=1e-9)
+
+
+def test_a_bone_that_is_not_the_childs_parent_is_refused(rng):
+    specs, _ = random_chain(rng, 3)
+    specs = [rigmap.BoneSpec(**{**s.__dict__, "parent": specs[k - 1].name if k else ""}) for k, s in enumerate(specs)]
+    rigmap.build_rig_map(specs)  # a true chain passes
+    specs[2] = rigmap.BoneSpec(**{**specs[2].__dict__, "parent": "elbow"})
+    with pytest.raises(erik.SkeletonError, match=r"bone 'bone2' is not a child of 'bone1' \(its parent is elbow\)"):
+        rigmap.build_rig_map(specs)
+
+
+def test_symmetric_declaration_and_frame_reach_the_rig(rng):
+    specs, _ = random_chain(rng, 2)
+    assert rigmap.build_rig_map(specs).rig.symmetric_endpoint is None
+    assert rigmap.build_rig_map(specs, symmetric_endpoint=True).rig.symmetric_endpoint is True
+    frame = rigmap.RigFrame(rotation=random_quat(rng), translation=(1.0, 2.0, 3.0), scale=2.0, up_axis="Z")
+    assert rigmap.build_rig_map(specs, frame=frame).rig.frame is frame
