@@ -254,6 +254,8 @@ def build_rig_map(
         rel[k] = rotations.quat_multiply(rotations.quat_conjugate(rest_q[k - 1]), rest_q[k])
         trans[k] = _rel(rest_q[k - 1], heads[k] - heads[k - 1])
     end = _rel(rest_q[-1], tail - heads[-1])
+    # a Blender bone lies along its own +Y: the other components are float32 dust of matrix_local
+    end[np.abs(end) < 1e-6 * float(np.linalg.norm(end))] = 0.0
     rig = Rig(
         tuple(s.name for s in specs),
         rotations.quat_normalize(rel),
