@@ -11,6 +11,7 @@ rtb-data package (MIT licence; skipped when it is absent).
 
 from __future__ import annotations
 
+import csv
 import math
 import pathlib
 import xml.etree.ElementTree as ET
@@ -20,6 +21,7 @@ import pytest
 
 import erik
 from erik.errors import ErikError, FileFormatError
+from erik.io.robot_csv import read_robot_csv
 from erik.io.urdf import is_urdf, read_urdf
 
 DATA = pathlib.Path(__file__).parent / "data" / "urdf"
@@ -437,3 +439,74 @@ def test_published_arm_hand_computed_poses():
         p, [0.946 - 0.00043624, 0.0, 0.36 - 0.00043624], atol=1e-12
     )  # A2 sits at x = -0.00043624
     np.testing.assert_allclose(_matrix(q) @ [0, 0, 1], [1, 0, 0], atol=1e-12)  # the tool's +Z (aim) along +X
+
+
+# --- end to end: posture CSV + URDF → erik warp → robot CSV → erik stream --dry-run -----------
+
+
+def _write_postures(tmp_path, rig, rng, n_postures=3):
+    """A posture CSV in degrees, postures inside half the limits."""
+    lines = ["name," + ",".join(f"{n}_deg" for n in rig.names)]
+    for i in range(n_postures):
+        post = np.degrees(rng.uniform(rig.lower, rig.upper) * 0.5)
+        lines.append(f"p{i}," + ",".join(f"{v:.4f}" for v in post))
+    (tmp_path / "postures.csv").write_text("\n".join(lines) + "\n")
+
+
+def _warp_and_stream(tmp_path, urdf: pathlib.Path, rng, capsys):
+    """erik warp (posture CSV, --skeleton URDF) → robot CSV → erik stream --dry-run; the worst converged error [deg]."""
+    from erik.cli.main import main
+
+    src = read_urdf(urdf)
+    rig = src.draft.complete()
+    ref = ReferenceChain(urdf, src.root, src.tip)
+    _write_postures(tmp_path, rig, rng)
+    # targets: tip link orientations of poses inside the limits, by the independent FK
+    goals = [rng.uniform(rig.lower, rig.upper) * 0.8 for _ in range(4)]
+    targets = [_quat(ref.forward(g)[0][:3, :3]) for g in goals]
+    (tmp_path / "targets.csv").write_text(
+        "name,w,x,y,z\n" + "".join(f"t{i}," + ",".join(repr(float(v)) for v in q) + "\n" for i, q in enumerate(targets))
+    )
+    args = ["warp", str(tmp_path / "postures.csv"), "--skeleton", str(urdf), "-t", str(tmp_path / "targets.csv")]
+    args += ["--csv", str(tmp_path / "out.csv"), "--robot-csv", str(tmp_path / "robot.csv"), "--no-symmetric-endpoint"]
+    assert main([*args, "-q"]) == 0, capsys.readouterr()
+    rows = list(csv.DictReader((tmp_path / "out.csv").open()))
+    assert len(rows) == 12
+    converged = sum(r["converged"] == "1" for r in rows)
+    assert converged >= 9, f"{converged} of 12 converged"  # targets from poses inside the limits: reachable
+    worst = 0.0
+    for r in rows:
+        theta = np.array([float(r[f"{n}_rad"]) for n in ref.names])
+        q = _quat(ref.forward(theta)[0][:3, :3])
+        t = targets[int(r["target"][1:])]
+        if r["converged"] == "1":
+            worst = max(worst, math.degrees(2 * math.acos(min(1.0, abs(float(q @ t))))))
+    names, _, angles = read_robot_csv(tmp_path / "robot.csv")
+    assert names == rig.names and angles.shape == (12, rig.n_joints)
+    cal = tmp_path / "robot.calibration.toml"
+    cal.write_text(
+        '[robot]\nname = "r"\nbaudrate = 115200\n'
+        + "".join(
+            f'\n[[joint]]\nname = "{n}"\nchannel = {k}\nmin_deg = -180.0\nmax_deg = 180.0\n'
+            "pulse_min = 500.0\npulse_max = 2500.0\nrange_deg = 360.0\n"
+            for k, n in enumerate(rig.names)
+        )
+    )
+    capsys.readouterr()
+    assert main(["stream", str(tmp_path / "robot.csv"), "--calibration", str(cal), "--dry-run", "-q"]) == 0
+    assert "dry run:" in capsys.readouterr().out
+    return worst
+
+
+def test_warp_posture_csv_on_urdf_to_stream_dry_run(tmp_path, rng, capsys):
+    worst = _warp_and_stream(tmp_path, TILTED, np.random.default_rng(5), capsys)
+    print(f"[urdf warp] tilted_arm: converged tip orientation vs target (independent FK) ≤ {worst:.4f}°")
+    assert worst <= 0.05, f"converged tip orientation vs target, independent FK: {worst:.4f}°"
+
+
+def test_warp_published_arm_to_stream_dry_run(tmp_path, capsys):
+    rtbdata = pytest.importorskip("rtbdata")
+    path = pathlib.Path(rtbdata.__file__).parent / PUBLISHED[0][0]
+    worst = _warp_and_stream(tmp_path, path, np.random.default_rng(6), capsys)
+    print(f"[urdf warp] lbr_iiwa_14_r820: converged tip orientation vs target (independent FK) ≤ {worst:.4f}°")
+    assert worst <= 0.05, f"converged tip orientation vs target, independent FK: {worst:.4f}°"
