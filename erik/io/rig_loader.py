@@ -24,6 +24,7 @@ from ..rig_draft import RigDraft
 from ..rig_model import Rig
 from .formats import CSV_SUFFIXES, USD_READ_SUFFIXES, suffix_of
 from .rig_file import RigFile, read_rig_file
+from .target_set import TargetSet
 
 PathLike = str | os.PathLike[str]
 
@@ -303,6 +304,18 @@ def look_at_aim(rig: Rig) -> FloatArray:
     return np.array(rig.aim_axis)
 
 
+def read_targets_for(path: PathLike, rig: Rig) -> TargetSet:
+    """A target set for ``rig`` (``erik.io.targets.read_targets``): points aimed with ``look_at_aim``,
+    a USD track turned onto the skeleton's up axis (``RigFrame.up_axis``, docs/usd.md "Frames")."""
+    from .targets import read_targets
+
+    if suffix_of(str(path)) in USD_READ_SUFFIXES:
+        from .usd.tracks import read_targets_usd  # lazy: pxr only for USD files
+
+        return read_targets_usd(pathlib.Path(path), aim=look_at_aim(rig), up_axis=rig.frame.up_axis)
+    return read_targets(pathlib.Path(path), aim=look_at_aim(rig))
+
+
 def solver_targets(rig: Rig, tip_wxyz: ArrayLike, target_space: str = "skeleton") -> FloatArray:
     """The solver's targets of tip orientations, shape (T, 4) (w, x, y, z).
 
@@ -334,6 +347,7 @@ __all__ = [
     "look_at_aim",
     "load_rig",
     "read_draft",
+    "read_targets_for",
     "resolve_symmetric_endpoint",
     "solver_targets",
 ]

@@ -22,8 +22,8 @@ import numpy as np
 from .._atomic import atomic_path, clean_output_folders
 from .._types import ArrayLike, BoolArray, FloatArray
 from ..errors import ErikError
-from ..io.rig_loader import load_library, look_at_aim, solver_targets
-from ..io.targets import TargetSet, read_targets
+from ..io.rig_loader import load_library, read_targets_for, solver_targets
+from ..io.targets import TargetSet
 from ..motion_filter import DEFAULT_PRESET, FilterParams, MotionFilter, get_preset
 from ..motion_filter import DEFAULT_RATE_HZ as DEFAULT_RATE_HZ
 from ..skeleton import Skeleton
@@ -377,7 +377,7 @@ def run_animate(
     assert keys.times_s is not None
     rig = keys.rig
     sk = rig.skeleton
-    given = read_targets(targets, aim=look_at_aim(rig))
+    given = read_targets_for(targets, rig)
     # τ = W⁻¹ q · M⁻¹ commutes with the slerp between samples (docs/own-rig.md, "Frames")
     track = TargetSet(given.names, solver_targets(rig, given.wxyz, target_space), given.times_s, given.source)
     solver = solver_for(rig, symmetric_endpoint)

@@ -21,9 +21,8 @@ from .._jit import set_num_threads
 from .._types import AnyArray, ArrayLike, FloatArray, IntArray
 from ..errors import ErikError
 from ..hyperparameters import Hyperparameters
-from ..io.rig_loader import load_library, look_at_aim, resolve_symmetric_endpoint, solver_targets
+from ..io.rig_loader import load_library, read_targets_for, resolve_symmetric_endpoint, solver_targets
 from ..io.robot_csv import write_robot_csv
-from ..io.targets import read_targets
 from ..io.warp_csv import write_warp_csv as write_warp_csv
 from ..result import BatchResult
 from ..rig_model import Rig
@@ -385,7 +384,7 @@ def run_warp(
     lib = load_library(library, skeleton=skeleton, rig_file=rig_file, root=root, tip=tip)
     rig = lib.rig
     names, postures = select_postures(lib.names, lib.angles_rad, only, str(library))
-    target_set = read_targets(targets, aim=look_at_aim(rig))
+    target_set = read_targets_for(targets, rig)
     tip_q = rig.frame.world_to_skeleton(target_set.wxyz) if target_space == "world" else target_set.wxyz
     tau = solver_targets(rig, target_set.wxyz, target_space)
     use_threads(threads)
