@@ -1,10 +1,14 @@
-"""Target sets: T named end-point orientations, and orientations from points to look at.
+"""Target sets: T named end-point orientations, or points to look at kept as points.
 
 A ``TargetSet`` holds T named unit quaternions (w, x, y, z) and, for tracks over time,
-their times [s] (docs/usd.md, "Target sets"). Points to look at become directions from
-the chain's base (the origin); the roll of each orientation is the one that changes
-least from the previous target (the shortest rotation that carries the previous aim
-onto the new one). numpy only: no file format here.
+their times [s] (docs/usd.md, "Target sets"). A set read from points to look at also
+keeps the points themselves (``points``, optional ``up`` directions): the true look-at
+(``erik.look_at.solve_look_at``, docs/motion.md) needs the skeleton and the solve to
+turn a point into an orientation, so the points stay points until then (issue 14 item 4).
+For the callers that take orientations only, ``wxyz`` still holds the old reading: the
+direction from the chain's base (the origin), the roll changing least from the previous
+target (the shortest rotation that carries the previous aim onto the new one). numpy
+only: no file format here.
 """
 
 from __future__ import annotations
@@ -23,19 +27,27 @@ Y_AXIS = np.array([0.0, 1.0, 0.0])
 
 @dataclass(frozen=True, eq=False)
 class TargetSet:
-    """T named target orientations.
+    """T named targets: orientations, or points to look at (with their root-direction orientations).
 
     Attributes:
         names: Target names, length T (unique).
-        wxyz: Unit quaternions (w, x, y, z), shape (T, 4).
+        wxyz: Unit quaternions (w, x, y, z), shape (T, 4). For points: the orientation
+            aiming along the root → point direction (``look_at_orientations``), the old
+            meaning, kept for callers that take orientations only.
         times_s: Time of each target [s], shape (T,), or None for an unordered set.
         source: Where the set came from (a path or a description).
+        points: The points to look at, shape (T, 3) [skeleton length unit, skeleton's
+            space], or None for an orientation set.
+        up: Up directions, shape (T, 3) (unit, in the points' space), one per point, or
+            None (roll free); only with ``points``.
     """
 
     names: tuple[str, ...]
     wxyz: FloatArray
     times_s: FloatArray | None = None
     source: str = ""
+    points: FloatArray | None = None
+    up: FloatArray | None = None
 
     def __post_init__(self) -> None:
         q = np.array(self.wxyz, dtype=np.float64)
@@ -62,6 +74,75 @@ class TargetSet:
                 raise TargetError(f"{self.source or 'targets'}: times must increase strictly")
             t.flags.writeable = False
             object.__setattr__(self, "times_s", t)
+        where = self.source or "targets"
+        if self.points is not None:
+            pts = np.array(self.points, dtype=np.float64)
+            if pts.shape != (len(q), 3) or not np.isfinite(pts).all():
+                raise TargetError(f"{where}: points must be {len(q)} finite (x, y, z) rows, got shape {pts.shape}")
+            pts.flags.writeable = False
+            object.__setattr__(self, "points", pts)
+        if self.up is not None:
+            if self.points is None:
+                raise TargetError(f"{where}: up directions need points to look at")
+            up = np.array(self.up, dtype=np.float64)
+            if up.shape != (len(q), 3) or not np.isfinite(up).all():
+                raise TargetError(f"{where}: up must be {len(q)} finite (x, y, z) rows, got shape {up.shape}")
+            un = np.linalg.norm(up, axis=1)
+            if (un < 1e-12).any():
+                raise TargetError(f"{where}: up direction of target {int(np.argmax(un < 1e-12))} is zero")
+            up = up / un[:, None]
+            up.flags.writeable = False
+            object.__setattr__(self, "up", up)
+
+    @classmethod
+    def from_points(
+        cls,
+        names: tuple[str, ...] | list[str],
+        points: ArrayLike,
+        times_s: ArrayLike | None = None,
+        source: str = "",
+        *,
+        up: ArrayLike | None = None,
+        aim: ArrayLike = Y_AXIS,
+    ) -> TargetSet:
+        """A set of points to look at, shape (T, 3), with optional up directions (T, 3).
+
+        ``wxyz`` is filled with the root-direction orientations (``look_at_orientations``
+        with ``aim``) for callers that take orientations only.
+        """
+        pts = np.asarray(points, dtype=np.float64)
+        try:
+            q = look_at_orientations(pts, aim=aim)
+        except TargetError as exc:
+            raise TargetError(f"{source or 'targets'}: {exc}") from None
+        ups = None if up is None else np.asarray(up, dtype=np.float64)
+        return cls(tuple(names), q, None if times_s is None else np.asarray(times_s), source, pts, ups)
+
+    @property
+    def kind(self) -> str:
+        """``"points"`` (points to look at) or ``"orientations"``."""
+        return "orientations" if self.points is None else "points"
+
+    def point_at(self, t_s: float) -> FloatArray:
+        """The point to look at, shape (3,), at time ``t_s`` [s]: linear between samples, held before/after."""
+        if self.points is None:
+            raise TargetError(f"{self.source or 'targets'}: holds orientations, not points to look at")
+        return self._lerp(self.points, t_s)
+
+    def up_at(self, t_s: float) -> FloatArray | None:
+        """The up direction (unit, shape (3,)) at time ``t_s`` [s], or None when the set has none."""
+        if self.up is None:
+            return None
+        u = self._lerp(self.up, t_s)
+        out: FloatArray = u / np.linalg.norm(u)
+        return out
+
+    def _lerp(self, rows: FloatArray, t_s: float) -> FloatArray:
+        if self.times_s is None:
+            raise TargetError(f"{self.source or 'targets'}: has no times (a set, not a track)")
+        t = self.times_s
+        out: FloatArray = np.array([np.interp(t_s, t, rows[:, k]) for k in range(rows.shape[1])])
+        return out
 
     def __len__(self) -> int:
         return len(self.names)
