@@ -58,6 +58,7 @@ EXPECT = "expected columns <joint>_deg or <joint>_rad for pan, lift, elbow (opti
     "text, where, problem",
     [
         ("10,20,30\n1,2,3\n", "line 1", f"the first row must be a header naming the joints: {EXPECT}; got numbers"),
+        ("reach,10,20,30\n", "line 1", f"the first row must be a header naming the joints: {EXPECT}; got numbers"),
         ("# only a comment\n", "line 1", "empty: expected a header with columns <joint>_deg or <joint>_rad"),
         ("pan_deg,lift,elbow_deg\n1,2,3\n", "line 1, column 2", f"column 'lift' has no unit suffix: {EXPECT}"),
         ("pan_deg,wrist_deg,lift_deg,elbow_deg\n", "line 1, column 2", "column 'wrist_deg': no joint 'wrist'"),

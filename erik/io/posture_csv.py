@@ -67,7 +67,7 @@ def _header(
 ) -> tuple[int, list[tuple[int, float]]]:
     """``(name column or -1, [(joint index, factor to rad) per column])``; -1 joint index for the name column."""
     expected = _expected(joint_names)
-    if fields and all(_is_number(f) for f in fields if f):
+    if any(_is_number(f) for f in fields):  # no header column is a number: this is a data row
         raise FileFormatError(
             path,
             f"line {lineno}",
