@@ -103,3 +103,53 @@ def test_target_set_checks_its_points():
         TargetSet(("a",), q, up=np.array([[0.0, 1.0, 0.0]]))
     with pytest.raises(ErikError, match="up direction of target 0 is zero"):
         TargetSet.from_points(("a",), [[0.0, 1.0, 0.0]], up=[[0.0, 0.0, 0.0]])
+
+
+def _qmul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def test_warp_csv_columns_keep_their_names_and_the_extra_ones_carry_degrees(tmp_path):
+    import csv
+    from types import SimpleNamespace
+
+    import erik
+    from erik.io.warp_csv import EXTRA_COLUMNS, write_warp_csv
+
+    sk = erik.preset("C")
+    solver = erik.Solver(sk, erik.Hyperparameters(symmetric_endpoint=False))
+    rng = np.random.default_rng(2)
+    targets = rng.normal(size=(4, 4))
+    targets /= np.linalg.norm(targets, axis=1)[:, None]
+    postures = np.zeros((2, 5))
+    b = solver.solve_batch(postures, targets)
+    run = SimpleNamespace(result=b)
+    old = list(csv.reader(write_warp_csv(tmp_path / "old.csv", sk, ["p0", "p1"], list("abcd"), run).open()))
+    assert old[0][-4:] == ["error", "orientation_error", "posture_error", "converged"]  # unchanged by default
+    new = list(
+        csv.reader(write_warp_csv(tmp_path / "new.csv", sk, ["p0", "p1"], list("abcd"), run, extra_columns=True).open())
+    )
+    assert new[0] == old[0] + list(EXTRA_COLUMNS)
+    assert [r[: len(old[0])] for r in new[1:]] == old[1:]
+    col = {h: k for k, h in enumerate(new[0])}
+    for r in new[1:]:
+        i, j = ["p0", "p1"].index(r[0]), "abcd".index(r[1])
+        th = b.angles[i, j]
+        q = np.array([1.0, 0.0, 0.0, 0.0])
+        for k in range(5):
+            a = sk.axes[k] / np.linalg.norm(sk.axes[k])
+            q = _qmul(q, np.concatenate([[math.cos(th[k] / 2)], math.sin(th[k] / 2) * a]))
+        phi = math.degrees(2 * math.acos(min(1.0, abs(float(q @ targets[j])))))  # the angle between them
+        assert float(r[col["orientation_error_deg"]]) == pytest.approx(phi, abs=1e-5)
+        if r[col["literal_orientation_error"]]:  # reported by the solver
+            assert float(r[col["literal_orientation_error_deg"]]) == pytest.approx(phi, abs=1e-5)
+            assert r[col["half_turn_used"]] == "0"
