@@ -100,6 +100,13 @@ def test_every_solve_checks_the_chain(session):
     assert f["panel_axis"]["axis"] == [0.0, 1.0, 0.0]
     assert np.allclose(f["ik_limits"]["limits"], [-0.4, 0.3])
     assert f["symmetric_on"]["solver_symmetric"] is True and f["initial"]["solver_symmetric"] is False
+    # issue 14: symmetric end-point off (the default): a target rolled half a turn about the claw's +Y,
+    # which no joint can roll back, is not "converged" — the claw is as far off as the solver says
+    r = f["rolled_target"]
+    assert r["consistent"] and not r["converged"] and r["literal_deg"] > 5.0, r
+    # on (a lamp head, an eye): the claw rolled 180° from the target counts as reached (paper §3.9)
+    r = f["rolled_target_symmetric"]
+    assert r["consistent"] and r["converged"] and r["literal_deg"] > 179.0 and r["solver_symmetric"], r
     # back to the first state: the first rig map again
     assert f["restored"]["equals_initial"] and f["restored"]["consistent"]
 
@@ -153,14 +160,40 @@ def test_posture_library_reads_back_with_the_rig_file(session, which, expected):
     assert np.degrees(np.abs(anim.angles_rad - np.array(list(expected.values())))).max() < 0.01
 
 
-def test_erik_warp_reads_the_library_as_it_is(session, tmp_path):
-    pytest.importorskip("pxr")
-    targets = tmp_path / "targets.csv"
-    targets.write_text("name,w,x,y,z\nup,1,0,0,0\n")
-    out = tmp_path / "warped.usda"
+IMPORT_CHILD = r"""
+import json, sys
+import bpy
+bpy.ops.wm.read_factory_settings(use_empty=True)
+assert bpy.ops.wm.usd_import(filepath=sys.argv[1], set_frame_range=True) == {"FINISHED"}
+arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
+scene = bpy.context.scene
+tips = []
+for f in range(scene.frame_start, scene.frame_end + 1):
+    scene.frame_set(f)
+    tips.append(list((arm.matrix_world @ arm.pose.bones[sys.argv[2]].matrix).to_quaternion()))
+print("JSON" + json.dumps({"tips": tips, "range": [scene.frame_start, scene.frame_end]}))
+"""
+
+
+def test_erik_warp_reads_the_library_and_blender_imports_the_result(session, tmp_path):
+    # the add-on's library + rig file → `erik warp` as it is → Blender's importer: the claw's world
+    # orientation is erik's FK of the warped angles (≤ 0.05°) and meets the targets as the solver says
+    pxr = pytest.importorskip("pxr")
+    import erik
+    from erik.io.rig_loader import load_rig
+    from erik.rotations import quat_multiply
+
     lib = session["library"]
+    rig = load_rig(lib["markers"]["path"], rig_file=lib["rig_path"]).rig
+    rng = np.random.default_rng(7)
+    lo, hi = np.array(rig.lower), np.array(rig.upper)
+    poses = [rng.uniform(0.8 * lo, 0.8 * hi) for _ in range(3)]  # inside the limits
+    tips = [rig.forward(t)[0] for t in poses]  # the tip's orientation in the skeleton's space
+    targets = tmp_path / "targets.csv"
+    targets.write_text("name,w,x,y,z\n" + "".join(f"t{i},{','.join(map(repr, q))}\n" for i, q in enumerate(tips)))
+    out = tmp_path / "warped.usda"
     args = ["warp", lib["markers"]["path"], "--rig", lib["rig_path"], "-t", str(targets), "-o", str(out), "-q"]
-    # plain Python (a handful of solves): no kernel compilation in this test
+    # plain Python (six solves): no kernel compilation in this test
     proc = subprocess.run(
         [sys.executable, "-c", f"from erik.cli.main import main; raise SystemExit(main({args!r}))"],
         env=dict(os.environ, NUMBA_DISABLE_JIT="1"),
@@ -169,8 +202,30 @@ def test_erik_warp_reads_the_library_as_it_is(session, tmp_path):
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
-    text = out.read_text()
-    assert "reach" in text and "wave" in text  # the postures, by the names of their pose markers
+    loaded = load_rig(out, rig_file=lib["rig_path"])
+    anim = loaded.source.read_animation(loaded.rig)
+    assert [n.split("|")[0] for n in anim.names] == ["reach"] * 3 + ["wave"] * 3  # postures by marker name
+    stage = pxr.Usd.Stage.Open(str(out))
+    aprim = stage.GetPrimAtPath(loaded.source.animation_path)
+    tc = list(anim.time_codes)
+    reported = [aprim.GetAttribute("erik:orientationError").Get(t) for t in tc]
+    wanted = [np.array(list(aprim.GetAttribute("erik:target").Get(t).imaginary)) for t in tc]
+    wanted = [np.array([aprim.GetAttribute("erik:target").Get(t).real, *w]) for t, w in zip(tc, wanted, strict=True)]
+    child = subprocess.run(
+        [sys.executable, "-c", IMPORT_CHILD, str(out), "claw"], capture_output=True, text=True, timeout=300
+    )
+    assert child.returncode == 0, child.stderr[-2000:]
+    seen = json.loads(next(ln[4:] for ln in child.stdout.splitlines() if ln.startswith("JSON")))
+    assert len(seen["tips"]) == len(anim) == 6
+    w = loaded.rig.frame.rotation
+    for f, q_world in enumerate(seen["tips"]):
+        omega = erik.forward_kinematics(loaded.rig.skeleton, anim.angles_rad[f]).orientations[-1]
+        fk_world = quat_multiply(w, loaded.rig.tip_orientation(omega))  # W · Ω · M_tip
+        assert _deg(q_world, fk_world) <= 0.05, (f, _deg(q_world, fk_world))
+        # against the target (skeleton space): what the solver reported, Z = √2 sin(φ/4)
+        told = math.degrees(4 * math.asin(reported[f] / math.sqrt(2)))
+        assert abs(_deg(q_world, quat_multiply(w, wanted[f])) - told) <= 0.05, f
+        assert _deg(q_world, quat_multiply(w, wanted[f])) <= 0.5, f  # targets from poses inside the limits
 
 
 def test_library_and_rig_refusals(session):
@@ -305,12 +360,13 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
             engine.apply(su, res.angles)
             tip = tip_world()
             tq = list(target.matrix_world.to_quaternion())
-            seen = literal_deg(tip, tq)
+            seen = rec["literal_deg"] = literal_deg(tip, tq)
             if s.symmetric_endpoint:  # §3.9: the tip rolled half a turn about its own +Y counts too
                 rolled = list(mathutils.Quaternion(tip) @ mathutils.Quaternion((0.0, 1.0, 0.0), math.pi))
                 seen = min(seen, literal_deg(rolled, tq))
             told = math.degrees(4 * math.asin(min(1.0, float(res.orientation_error) / math.sqrt(2))))  # Z = √2 sin(φ/4)
             rec["consistent"] = abs(seen - told) < 0.001  # [deg]; float32 matrices in Blender
+            rec["converged"] = bool(res.converged)
             rec["seen_deg"], rec["told_deg"] = seen, told
             fresh_rm = rigmap.build_rig_map(rig.bone_specs(arm, CHAIN), symmetric_endpoint=bool(s.symmetric_endpoint))
             sk, fk = su.rig_map.skeleton, fresh_rm.skeleton
@@ -403,6 +459,19 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
         for a in ("axes", "segments", "lower", "upper")
     )
     flags["restored"] = last
+    # issue 14: a target rolled half a turn about the claw's +Y, with the symmetric end-point off and on
+    # (the claw turned about its X here, so no joint can roll it back about its +Y)
+    claw = arm.pose.bones["claw"]
+    claw.erik_joint.axis = "X"
+    target.rotation_quaternion = mathutils.Quaternion(reach) @ mathutils.Quaternion((0.0, 1.0, 0.0), math.pi)
+    for tag, sym in (("rolled_target", False), ("rolled_target_symmetric", True)):
+        s.symmetric_endpoint = sym
+        rec = solve_step(tag, rm0)
+        rec.pop("rig_map", None)
+        flags[tag] = rec
+    s.symmetric_endpoint = False
+    claw.erik_joint.axis = "AUTO"
+    target.rotation_quaternion = mathutils.Quaternion(reach)
     report["flags"] = flags
 
     # --- Export onto the user's rig, then Blender's own importer
