@@ -41,7 +41,7 @@ LAYERS: list[tuple[int, tuple[str, ...]]] = [
             "erik.samples",
         ),
     ),
-    (2, ("erik._erik", "erik.solver", "erik.classic", "erik.motion_filter")),
+    (2, ("erik._erik", "erik.solver", "erik.classic", "erik.motion_filter", "erik.sequence", "erik.look_at")),
     (3, ("erik.registry",)),
     (4, ("erik.io",)),
     (5, ("erik.robot",)),
