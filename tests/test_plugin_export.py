@@ -237,9 +237,8 @@ def test_library_and_rig_refusals(session):
     assert r["fresh"] == {"export_rig": False, "export_library": False}
 
 
-def test_usd_joint_names_as_blenders_exporter_writes_them(session):
-    assert session["joint_names"] == ["upper_arm", "_2nd", "a_b_c"]
-    assert "both export as USD joint 'a_b'" in session["joint_name_clash"]
+def test_the_panels_library_source_reads_the_exported_library(session):
+    assert np.allclose(session["library_posture"], KEYS[4], atol=1e-6)
 
 
 # ----------------------------------------------------------------------------- child
@@ -255,7 +254,7 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
     import erik_blender
 
     erik_blender.register()
-    from erik_blender import engine, export, rig, rigmap
+    from erik_blender import engine, rig, rigmap
 
     report: dict = {}
     scene = bpy.context.scene
@@ -547,11 +546,12 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
     refusals["fresh"] = fresh
     lib["refusals"] = refusals
     report["library"] = lib
-    report["joint_names"] = list(export.chain_joint_names(["upper.arm", "2nd", "a.b-c"]))
-    try:
-        export.chain_joint_names(["a.b", "a-b"])
-    except Exception as exc:  # noqa: BLE001 - reported to the parent
-        report["joint_name_clash"] = str(exc)
+    # the panel's "USD Library" posture source reads the library the add-on exported (USD joint names)
+    s.posture_source, s.library_path, s.library_posture = "LIBRARY", lib["markers"]["path"], "wave"
+    su = engine.setup(s)
+    prob = engine.frame_problem(s, su, None, 1.0)
+    report["library_posture"] = prob.posture_rad.tolist()
+    s.posture_source = "ACTION"
 
     # Blender's importer, in an empty file
     bpy.ops.wm.read_factory_settings(use_empty=True)

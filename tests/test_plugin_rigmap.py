@@ -283,3 +283,9 @@ def test_symmetric_declaration_and_frame_reach_the_rig(rng):
     assert rigmap.build_rig_map(specs, symmetric_endpoint=True).rig.symmetric_endpoint is True
     frame = rigmap.RigFrame(rotation=random_quat(rng), translation=(1.0, 2.0, 3.0), scale=2.0, up_axis="Z")
     assert rigmap.build_rig_map(specs, frame=frame).rig.frame is frame
+
+
+def test_usd_joint_names_as_blenders_exporter_writes_them():
+    assert rigmap.chain_joint_names(["upper.arm", "2nd", "a.b-c", "ok_1"]) == ("upper_arm", "_2nd", "a_b_c", "ok_1")
+    with pytest.raises(erik.SkeletonError, match="bones 'a.b' and 'a-b' both export as USD joint 'a_b'; rename one"):
+        rigmap.chain_joint_names(["a.b", "a-b"])

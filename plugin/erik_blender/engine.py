@@ -151,6 +151,9 @@ def _library_posture(settings: Any, names: list[str]) -> FloatArray:
     lib_names = list(skeleton.names)
     if set(lib_names) == set(names):
         return np.array([row[lib_names.index(n)] for n in names])
+    joints = [rigmap.usd_joint_name(n) for n in names]  # a library the add-on exported (USD joint names)
+    if set(lib_names) == set(joints):
+        return np.array([row[lib_names.index(n)] for n in joints])
     if len(lib_names) == len(names):
         return np.array(row)  # same length, different names: taken in chain order
     raise SkeletonError(

@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import pathlib
-import re
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -26,33 +25,9 @@ import bpy
 import numpy as np
 
 from erik._types import FloatArray
-from erik.errors import ErikError, SkeletonError
+from erik.errors import ErikError
 
 from . import actions, engine, rig, rigmap, state
-
-
-def usd_joint_name(name: str) -> str:
-    """A bone's joint name as Blender's USD exporter writes it (a valid USD identifier).
-
-    Characters other than ASCII letters, digits and ``_`` become ``_``, and a leading
-    digit gets a ``_`` in front (``"Bone.001"`` → ``"Bone_001"``).
-    """
-    out = re.sub(r"[^A-Za-z0-9_]", "_", name)
-    return "_" + out if not out or out[0].isdigit() else out
-
-
-def chain_joint_names(names: Sequence[str]) -> tuple[str, ...]:
-    """The chain's joint names in a Blender export; refuses two bones that would share one."""
-    out = tuple(usd_joint_name(n) for n in names)
-    seen: dict[str, str] = {}
-    for bone, joint in zip(names, out, strict=True):
-        if joint in seen:
-            raise SkeletonError(
-                f"bones {seen[joint]!r} and {bone!r} both export as USD joint {joint!r}; rename one "
-                "(letters, digits and _ only)"
-            )
-        seen[joint] = bone
-    return out
 
 
 def _abspath(path: str, what: str) -> pathlib.Path:
@@ -149,7 +124,7 @@ def chain_rig_map(settings: Any) -> tuple[bpy.types.Object, list[str], rigmap.Ri
 
 def export_rig(rm: rigmap.RigMap) -> Any:
     """The chain's ``erik.rig_model.Rig`` with the joint names of a Blender USD export."""
-    return dataclasses.replace(rm.rig, names=chain_joint_names(rm.bone_names))
+    return dataclasses.replace(rm.rig, names=rigmap.chain_joint_names(rm.bone_names))
 
 
 def write_rig(settings: Any, path: str, skeleton_path: str) -> pathlib.Path:

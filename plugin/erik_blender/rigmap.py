@@ -32,6 +32,7 @@ Quaternions are (w, x, y, z), their arithmetic is ``erik.rotations``; angles [ra
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -271,3 +272,27 @@ def build_rig_map(
         frame=frame if frame is not None else RigFrame(),
     )
     return RigMap(rig)
+
+
+def usd_joint_name(name: str) -> str:
+    """A bone's joint name as Blender's USD exporter writes it (a valid USD identifier).
+
+    Characters other than ASCII letters, digits and ``_`` become ``_``, and a leading
+    digit gets a ``_`` in front (``"Bone.001"`` → ``"Bone_001"``).
+    """
+    out = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return "_" + out if not out or out[0].isdigit() else out
+
+
+def chain_joint_names(names: Sequence[str]) -> tuple[str, ...]:
+    """The chain's joint names in a Blender export; refuses two bones that would share one."""
+    out = tuple(usd_joint_name(n) for n in names)
+    seen: dict[str, str] = {}
+    for bone, joint in zip(names, out, strict=True):
+        if joint in seen:
+            raise SkeletonError(
+                f"bones {seen[joint]!r} and {bone!r} both export as USD joint {joint!r}; rename one "
+                "(letters, digits and _ only)"
+            )
+        seen[joint] = bone
+    return out
