@@ -7,7 +7,9 @@ Prints, for each mode (``paper``: ``posture_refinement=False`` and no rescue, i.
 paper's algorithm; ``refined``: the default hyperparameters):
 
 * ``per call``: wall time of one ``Solver.solve(target, posture)`` call from Python
-  (validation, the compiled kernel, the Result) — median, mean and p99 [µs];
+  (validation, the compiled kernel, the Result) — median, mean and p99 [µs]; and the
+  same calls with ``previous=`` a tracking frame (the solution for the target turned
+  by 1° about a random axis, same posture), with the ratio of the medians;
 * ``kernel``: time of one solve measured inside the compiled batch kernel
   (``BatchResult.seconds`` of ``solve_batch`` over a postures × targets grid) —
   median, mean and p99 [µs];
@@ -34,6 +36,7 @@ Usage: python benchmarks/call_path.py [--preset C] [--calls 3000] [--grid 60x60]
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 
@@ -60,17 +63,46 @@ def stats(x: np.ndarray) -> str:
     return f"median {np.median(x):7.2f}  mean {np.mean(x):7.2f}  p99 {np.percentile(x, 99):7.2f}"
 
 
-def per_call(solver: object, P: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Wall time [s] of each ``solver.solve(T[i], P[i])`` call."""
+def per_call(solver: object, P: np.ndarray, T: np.ndarray, V: np.ndarray | None = None) -> np.ndarray:
+    """Wall time [s] of each ``solver.solve(T[i], P[i])`` call (``previous=V[i]`` when given)."""
     solve = solver.solve  # type: ignore[attr-defined]
     for i in range(min(50, len(P))):  # warm up (compile / load the cache)
-        solve(T[i], P[i])
+        solve(T[i], P[i], None if V is None else V[i])
     out = np.empty(len(P))
     clock = time.perf_counter
+    if V is None:
+        for i in range(len(P)):
+            t0 = clock()
+            solve(T[i], P[i])
+            out[i] = clock() - t0
+    else:
+        for i in range(len(P)):
+            v = V[i]
+            t0 = clock()
+            solve(T[i], P[i], previous=v)
+            out[i] = clock() - t0
+    return out
+
+
+def tracking_previous(solver: erik.Solver, P: np.ndarray, T: np.ndarray, seed: int) -> np.ndarray:
+    """(N, n) a previous frame for each pair, as when tracking: the solution for the
+    target turned by 1° about a random axis (the same posture)."""
+    rng = np.random.default_rng(seed)
+    out = np.empty_like(P)
     for i in range(len(P)):
-        t0 = clock()
-        solve(T[i], P[i])
-        out[i] = clock() - t0
+        a = rng.normal(size=3)
+        a *= math.sin(math.radians(0.5)) / np.linalg.norm(a)
+        w1, x1, y1, z1 = math.cos(math.radians(0.5)), a[0], a[1], a[2]
+        w2, x2, y2, z2 = T[i]
+        q = np.array(
+            [
+                w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            ]
+        )
+        out[i] = solver.solve(q / np.linalg.norm(q), P[i]).angles
     return out
 
 
@@ -94,7 +126,7 @@ def steps(solver: erik.Solver, P: np.ndarray, T: np.ndarray) -> dict[str, np.nda
         solver.solve(t, p)
         t1 = clock()
         a = np.empty(len(p))
-        code, e, o, q, it = call(box, t, p, p, False, False, a)
+        code, e, o, q, it, lit, half = call(box, t, p, p, False, False, a)
         t2 = clock()
         _ = (
             type(t) is nd
@@ -106,7 +138,7 @@ def steps(solver: erik.Solver, P: np.ndarray, T: np.ndarray) -> dict[str, np.nda
         )
         t3 = clock()
         a.setflags(write=False)
-        Result._make(a, e, o, q, it, code == 0, STATUSES[code])
+        Result._make(a, e, o, q, it, code == 0, STATUSES[code], lit, half)
         t4 = clock()
         old(chain, lut, prm, s, False)  # the scratch still holds pair i (the call above)
         t5 = clock()
@@ -207,6 +239,12 @@ def main() -> None:
         solver.solve_batch(GP[:1], GT[:1])
         b = solver.solve_batch(GP[:gp], GT[:gt])
         print(f"{mode:<8} per call ({args.calls} solves): {stats(t)}")
+        V = tracking_previous(solver, P, T, args.seed + 2)
+        tv = per_call(solver, P, T, V)
+        print(
+            f"{mode:<8} per call with previous (the solution for the target turned by 1°): {stats(tv)}; "
+            f"median ratio to no previous {np.median(tv) / np.median(t):.3f}"
+        )
         print(f"{mode:<8} kernel   ({b.error.size} solves): {stats(b.seconds)}")
         print(
             f"{mode:<8} errors   mean combined {b.error.mean():.5f}, orientation {b.orientation_error.mean():.6f}, "

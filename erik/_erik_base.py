@@ -43,6 +43,9 @@ from .rotations import Quat, Vec3, qaa, qconj, qdist, qfrom_array, qmul, qrot, t
 G_AXIS, G_SEG, G_SDIR, G_PDIR, G_OA, G_POA = 0, 1, 2, 3, 4, 5
 TINY = 1e-9
 
+#: Slots of ``Scratch.state`` beyond [combined, orientation, posture, iterations].
+ST_CANDIDATES, ST_LITERAL, ST_HALF_TURN = 4, 5, 6
+
 #: Result codes of the solve kernels (``erik.result.STATUSES`` by name in ``erik.solver``).
 CODE_CONVERGED, CODE_MAX_ITERATIONS, CODE_STUCK = 0, 1, 2
 #: Refusals of the solve kernel (a NaN or infinite angle; nothing was solved).
@@ -81,9 +84,13 @@ class Scratch(NamedTuple):
     The solution Θ: ``th`` (n,), bases ``Q`` and orientations ``Om`` (n, 4), positions
     ``pos`` (n + 1, 3). The working posture: ``pth``, ``pQ``, ``pOm``, ``ppos``; the
     original posture's positions ``opos``. The forward phase's targets and bases ``fT``,
-    ``fQ`` (n, 4). The best solution ``best`` (n,) and ``state`` (5,) [best error, its
-    orientation and posture errors, iterations, spare]. ``step`` (n,) the refinement's
-    per-joint step [rad].
+    ``fQ`` (n, 4). The best solution ``best`` (n,) and ``state`` (8,) [best error, its
+    orientation and posture errors, iterations, candidates kept in ``cand``, the literal
+    orientation error (no §3.9 half-turn), 1.0 when the half-turn was used, spare].
+    ``step`` (n,) the refinement's per-joint step [rad]. With a previous solution, the
+    candidates of the continuity rule (docs/erik-algorithm.md, "Continuity"):
+    ``cand`` (2n + 4, n) [rad] and ``cerr`` (2n + 4, 4) [combined, orientation, posture,
+    distance to ``previous`` = max_k |θ_k − previous_k| rad].
     """
 
     target: FloatArray
@@ -103,6 +110,8 @@ class Scratch(NamedTuple):
     best: FloatArray
     state: FloatArray
     step: FloatArray
+    cand: FloatArray
+    cerr: FloatArray
 
 
 @njit
@@ -124,8 +133,10 @@ def make_scratch(n: int) -> Scratch:
         np.zeros((n, 4)),
         np.zeros((n, 4)),
         np.zeros(n),
-        np.zeros(5),
+        np.zeros(8),
         np.zeros(n),
+        np.zeros((2 * n + 4, n)),
+        np.zeros((2 * n + 4, 4)),
     )
 
 
@@ -241,3 +252,34 @@ def score_keep(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
         s.state[2] = ep
         s.best[:] = s.th[:]
     return e
+
+
+@njit
+def push_candidate(s: Scratch, src: FloatArray, e: float, eo: float, ep: float) -> None:
+    """Keep ``src`` (n,) [rad] with its errors (combined, orientation, posture) as a
+    candidate of the continuity rule, with its distance max_k |src_k − previous_k| [rad]
+    (nothing when ``cand`` is full)."""
+    c = int(s.state[ST_CANDIDATES])
+    if c >= s.cand.shape[0]:
+        return
+    d = 0.0
+    for k in range(src.shape[0]):
+        s.cand[c, k] = src[k]
+        d = max(d, abs(src[k] - s.previous[k]))
+    s.cerr[c, 0] = e
+    s.cerr[c, 1] = eo
+    s.cerr[c, 2] = ep
+    s.cerr[c, 3] = d
+    s.state[ST_CANDIDATES] = c + 1.0
+
+
+@njit
+def literal_orientation(chain: Chain, prm: KernelParams, tau: Quat, Om: FloatArray) -> tuple[float, bool]:
+    """The literal orientation error Z(τ, Ω_EE) (Algorithm 5 without the §3.9 half-turn)
+    and whether SymmetricEndpoint's half-turned end-point is the closer one (the
+    orientation error reported is then the half-turned one's)."""
+    om = qfrom_array(Om, Om.shape[0] - 1)
+    lit = qdist(tau, om)
+    if not prm.symmetric:
+        return lit, False
+    return lit, orientation_error_kernel(om, tau, aim_of(chain), True) < lit

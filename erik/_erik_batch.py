@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._clock import now
-from ._erik_base import Chain, Lut, make_scratch
+from ._erik_base import ST_HALF_TURN, ST_LITERAL, Chain, Lut, make_scratch
 from ._erik_pipeline import erik_solve
 from ._jit import njit, prange
 from ._types import FloatArray, IntArray
@@ -26,8 +26,9 @@ class Many(NamedTuple):
     Inputs: ``postures`` (P, n) [rad], ``targets`` (T, 4) unit (w, x, y, z); solve i
     takes posture ``i // T`` and target ``i % T`` when ``grid`` is 1 (every posture ×
     every target, count = P·T), posture i and target i otherwise (count = P = T).
-    Outputs, one row per solve: ``angles`` (count, n) [rad], ``errors`` (count, 3)
-    [combined, orientation, posture], ``iterations`` and ``codes`` (count,) int64,
+    Outputs, one row per solve: ``angles`` (count, n) [rad], ``errors`` (count, 5)
+    [combined, orientation, posture, literal orientation (no §3.9 half-turn), 1.0 when
+    the half-turn was used], ``iterations`` and ``codes`` (count,) int64,
     ``seconds`` (count,) measured inside the kernel.
     """
 
@@ -60,6 +61,8 @@ def _solve_one(chain: Chain, lut: Lut, prm: KernelParams, io: Many, idx: int) ->
     io.errors[idx, 0] = s.state[0]
     io.errors[idx, 1] = s.state[1]
     io.errors[idx, 2] = s.state[2]
+    io.errors[idx, 3] = s.state[ST_LITERAL]
+    io.errors[idx, 4] = s.state[ST_HALF_TURN]
     io.iterations[idx] = int(s.state[3])
     io.codes[idx] = code
 

@@ -19,18 +19,24 @@ from ._erik_base import (
     CODE_MAX_ITERATIONS,
     CODE_STUCK,
     G_AXIS,
+    ST_CANDIDATES,
+    ST_HALF_TURN,
+    ST_LITERAL,
     Chain,
     Lut,
     Scratch,
     aim_of,
     fk_all,
     geo_vec,
+    literal_orientation,
+    push_candidate,
     score_keep,
     solution_error,
 )
 from ._erik_ccd import avoid_joint_edge, bwcd_posture, bwcd_solution, ccd_attempt
 from ._erik_phases import backward_phase, forward_phase, safe_twist_posture
-from ._erik_refine import refine_and_rescue
+from ._erik_refine import half_turn, refine_and_rescue, refine_previous
+from ._erik_refine_eval import fk_flat
 from ._jit import njit
 from ._types import FloatArray
 from .hyperparameters import KernelParams
@@ -112,6 +118,28 @@ def _main_loop(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, tau: Quat,
 
 
 @njit
+def _start(chain: Chain, prm: KernelParams, s: Scratch, has_prev: bool) -> None:
+    """InitializeSolution (Algorithm 2): the target posture's positions ``s.opos`` (for
+    the posture error, Algorithm 6), the previous solution (the zero pose when none is
+    given, clamped) scored as the first best; ``s.pth`` = Ψ, the state reset."""
+    n = s.posture.shape[0]
+    lim = chain.lim
+    geo = chain.geo
+    s.pth[:] = s.posture[:]
+    s.th[:] = 0.0
+    s.best[:] = 0.0
+    s.state[:] = 0.0
+    tg = s.target
+    tau = (tg[0], tg[1], tg[2], tg[3])
+    fk_all(geo, s.pth, s.pQ, s.pOm, s.opos)
+    for k in range(n):
+        s.th[k] = safe_angle(lim[k, 0], lim[k, 1], s.previous[k] if has_prev else 0.0, False)
+    fk_all(geo, s.th, s.Q, s.Om, s.pos)
+    s.state[0], s.state[1], s.state[2] = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
+    s.best[:] = s.th[:]
+
+
+@njit
 def erik_pipeline(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_prev: bool) -> int:
     """CalculateERIK (Algorithm 3) of ``s.target`` and ``s.posture`` (warm start
     ``s.previous`` when ``has_prev``). The best solution is left in ``s.best`` and its
@@ -122,26 +150,13 @@ def erik_pipeline(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_pre
     lim = chain.lim
     geo = chain.geo
     aim = aim_of(chain)
-    s.pth[:] = s.posture[:]
-    s.th[:] = 0.0
-    s.best[:] = 0.0
-    s.state[:] = 0.0
     tg = s.target
     tau = (tg[0], tg[1], tg[2], tg[3])
     # Algorithm 2 (InitializeSolution). Line 5 (end-point twister: τ · twist of Ψ) is
     # not applied: the target prescribes the end-point's roll and the error is scored
     # against the unmodified τ, so adding the posture's end twist could only hurt.
     tdir = qrot(tau, aim)
-
-    # the target posture's positions, for the posture error (Algorithm 6)
-    fk_all(geo, s.pth, s.pQ, s.pOm, s.opos)
-
-    # previous solution (empty = zero pose, clamped) scored as the first best
-    for k in range(n):
-        s.th[k] = safe_angle(lim[k, 0], lim[k, 1], s.previous[k] if has_prev else 0.0, False)
-    fk_all(geo, s.th, s.Q, s.Om, s.pos)
-    s.state[0], s.state[1], s.state[2] = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
-    s.best[:] = s.th[:]
+    _start(chain, prm, s, has_prev)
 
     # Algorithm 3, line 3: BWCD-warp the posture towards τ⃗ (no limits)
     fk_all(geo, s.pth, s.pQ, s.pOm, s.ppos)
@@ -168,6 +183,54 @@ def erik_pipeline(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_pre
 
 
 @njit
+def _nearest(prm: KernelParams, s: Scratch) -> int:
+    """The continuity rule's winner among the kept candidates: of those whose combined
+    error is within ``prm.tie`` of the lowest (and within the threshold when the lowest
+    is), the nearest to ``previous``; equal distances go to the lower error."""
+    c = int(s.state[ST_CANDIDATES])
+    emin = s.cerr[0, 0]
+    for i in range(1, c):
+        emin = min(emin, s.cerr[i, 0])
+    bound = emin + prm.tie
+    if emin <= prm.threshold:
+        bound = min(bound, prm.threshold)
+    win = -1
+    for i in range(c):
+        e, d = s.cerr[i, 0], s.cerr[i, 3]
+        if e > bound:
+            continue
+        if win < 0 or d < s.cerr[win, 3] or (d == s.cerr[win, 3] and e < s.cerr[win, 0]):
+            win = i
+    return win
+
+
+@njit
+def continuity_select(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> None:
+    """The continuity rule (docs/erik-algorithm.md, "Continuity"; beyond the paper):
+    among the candidates kept (the pipeline's best, each refined seed, the refined
+    previous solution), the nearest to ``previous`` of those tied with the best; then
+    each twister's half-turn alternative of that winner (PropagateRollUp's flips where
+    the chain allows them, Algorithm 10) joins the candidates and the rule is applied
+    again. The winner goes to ``s.best`` / ``s.state``."""
+    if s.state[ST_CANDIDATES] < 1.0:
+        return
+    n = s.th.shape[0]
+    w = _nearest(prm, s)
+    s.best[:] = s.cand[w]
+    for k in range(n):
+        if chain.jf[k, 0] == 1:
+            half_turn(chain, s, k)
+            fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+            e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
+            push_candidate(s, s.th, e, eo, ep)
+    w = _nearest(prm, s)
+    s.best[:] = s.cand[w]
+    s.state[0] = s.cerr[w, 0]
+    s.state[1] = s.cerr[w, 1]
+    s.state[2] = s.cerr[w, 2]
+
+
+@njit
 def erik_solve(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_prev: bool) -> int:
     """One solve: the pipeline (SelectBestSolution: ``s.best``), then, with
     ``prm.refine``, the posture refinement and the rescue (``erik._erik_refine``).
@@ -182,14 +245,33 @@ def erik_solve(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_prev: 
             return CODE_BAD_POSTURE
         if has_prev and not math.isfinite(s.previous[k]):
             return CODE_BAD_PREVIOUS
-    code = erik_pipeline(chain, lut, prm, s, has_prev)
-    if prm.refine:
-        tg = s.target
-        tau = (tg[0], tg[1], tg[2], tg[3])
-        refine_and_rescue(chain, prm, s, tau)
+    tg = s.target
+    tau = (tg[0], tg[1], tg[2], tg[3])
+    if prm.refine and has_prev:
+        # continuity (docs/erik-algorithm.md, "Continuity"): the previous solution,
+        # refined, first; within the threshold it is kept without running the pipeline
+        _start(chain, prm, s, True)
+        if refine_previous(chain, prm, s, tau) <= prm.threshold:
+            code = CODE_CONVERGED
+        else:
+            code = erik_pipeline(chain, lut, prm, s, True)
+            s.state[ST_CANDIDATES] = 1.0  # candidate 0: the refined previous solution
+            refine_and_rescue(chain, prm, s, tau, True)
+        continuity_select(chain, prm, s, tau)
         if s.state[0] <= prm.threshold:
             code = CODE_CONVERGED
+    else:
+        code = erik_pipeline(chain, lut, prm, s, has_prev)
+        if prm.refine:
+            refine_and_rescue(chain, prm, s, tau, False)
+            if s.state[0] <= prm.threshold:
+                code = CODE_CONVERGED
     for k in range(n):
         # the limits hold exactly (the kernels clamp; this guards the last bit)
         s.best[k] = min(max(s.best[k], chain.lim[k, 0]), chain.lim[k, 1])
+        s.th[k] = s.best[k]
+    # the literal orientation error and whether the §3.9 half-turn was used (issue 14)
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+    s.state[ST_LITERAL], used = literal_orientation(chain, prm, tau, s.Om)
+    s.state[ST_HALF_TURN] = 1.0 if used else 0.0
     return code

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 
-from ._erik_base import G_AXIS, Chain, Scratch, aim_of, geo_vec, score_keep
+from ._erik_base import G_AXIS, Chain, Scratch, aim_of, geo_vec, push_candidate, score_keep, solution_error
 from ._erik_ccd import ccd_attempt
 from ._erik_refine_eval import error_flat, fk_flat, predict
 from ._jit import njit
@@ -49,6 +49,9 @@ from .hyperparameters import KernelParams
 from .joint_model import nearest_turn, safe_angle
 from .rotations import Quat, qaa, qconj, qdist, qdot, qfrom_array, qmul, qrot
 
+#: With a previous solution: the pipeline's best within this [rad, every joint] of the
+#: refined previous solution is taken to lie in its basin and is not refined again.
+SAME_BASIN = 0.05
 #: Iterations at most, and the smallest decrease of the combined error that continues.
 MAX_ITER, TOL = 10, 1e-7
 #: Damping λ² of the 3 × 3 normal equations; first and largest null-space gain η.
@@ -346,14 +349,18 @@ def refine(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
 
 
 @njit
-def _refine_keep(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> None:
-    """Refine Θ = ``s.th`` (frames current) and keep it if it is the best so far."""
+def _refine_keep(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
+    """Refine Θ = ``s.th`` (frames current) and keep it if it is the best so far; with a
+    previous solution also as a candidate of the continuity rule."""
     refine(chain, prm, tau, s)
     score_keep(chain, prm, tau, s)
+    if has_prev:
+        e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
+        push_candidate(s, s.th, e, eo, ep)
 
 
 @njit
-def _half_turn(chain: Chain, s: Scratch, k: int) -> None:
+def half_turn(chain: Chain, s: Scratch, k: int) -> None:
     """Θ = best with twister k turned by π (into its range), PropagateRollUp's flips."""
     s.th[:] = s.best[:]
     lo = chain.lim[k, 0]
@@ -366,13 +373,54 @@ def _half_turn(chain: Chain, s: Scratch, k: int) -> None:
 
 
 @njit
-def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> None:
-    """Refine the pipeline's best solution; below the threshold nothing more. Otherwise,
-    with ``prm.rescue``, refine the seeds of the module docstring and keep the best."""
+def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> float:
+    """The continuity rule's seed: the previous solution clamped into the limits,
+    refined, kept if it is the best so far and as the first candidate (docs/erik-algorithm.md,
+    "Continuity"). Returns its combined error."""
     n = s.th.shape[0]
-    s.th[:] = s.best[:]
+    for k in range(n):
+        s.th[k] = min(max(s.previous[k], chain.lim[k, 0]), chain.lim[k, 1])
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-    _refine_keep(chain, prm, tau, s)
+    refine(chain, prm, tau, s)
+    e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
+    if e <= s.state[0]:
+        s.state[0], s.state[1], s.state[2] = e, eo, ep
+        s.best[:] = s.th[:]
+    push_candidate(s, s.th, e, eo, ep)
+    return e
+
+
+@njit
+def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, has_prev: bool) -> None:
+    """Refine the pipeline's best solution; below the threshold nothing more. Otherwise,
+    with ``prm.rescue``, refine the seeds of the module docstring and keep the best.
+
+    With a previous solution (``refine_previous`` ran before the pipeline: candidate 0),
+    the pipeline's best joins the candidates as it is, the better of it and candidate 0
+    is the best so far, and the pipeline's best is refined only when it is not already
+    worse than candidate 0 by more than the tie tolerance and lies farther than
+    ``SAME_BASIN`` from it (mostly one refinement per tracking frame); every refined
+    seed is a candidate of the continuity rule."""
+    n = s.th.shape[0]
+    if has_prev:
+        e_pipe = s.state[0]
+        s.pth[:] = s.best[:]
+        push_candidate(s, s.best, s.state[0], s.state[1], s.state[2])
+        e_prev = s.cerr[0, 0]
+        if e_prev <= e_pipe:
+            s.state[0], s.state[1], s.state[2] = e_prev, s.cerr[0, 1], s.cerr[0, 2]
+            s.best[:] = s.cand[0]
+        far = 0.0
+        for k in range(n):
+            far = max(far, abs(s.pth[k] - s.cand[0, k]))
+        if e_pipe < e_prev + prm.tie and far > SAME_BASIN:
+            s.th[:] = s.pth[:]
+            fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+            _refine_keep(chain, prm, tau, s, has_prev)
+    else:
+        s.th[:] = s.best[:]
+        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+        _refine_keep(chain, prm, tau, s, has_prev)
     if not prm.rescue or s.state[0] <= prm.threshold:
         return
     tdir = qrot(tau, aim_of(chain))
@@ -381,10 +429,10 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) ->
         if s.state[0] <= prm.threshold:
             return
         if chain.jf[k, 0] == 1:
-            _half_turn(chain, s, k)
+            half_turn(chain, s, k)
             fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
             ccd_attempt(chain, prm, tau, tdir, s)
-            _refine_keep(chain, prm, tau, s)
+            _refine_keep(chain, prm, tau, s, has_prev)
     if s.state[0] <= prm.threshold:
         return
     # last seed: the posture clamped into the limits, then the CCD attempt (after the
@@ -393,4 +441,4 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) ->
         s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     ccd_attempt(chain, prm, tau, tdir, s)
-    _refine_keep(chain, prm, tau, s)
+    _refine_keep(chain, prm, tau, s, has_prev)

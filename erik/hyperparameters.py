@@ -47,6 +47,10 @@ class Hyperparameters:
         rescue: Beyond the paper, only with ``posture_refinement``: when the pipeline
             ends above the threshold, more seeds (the clamped posture, the twisters'
             half-turn alternatives), each refined, and the best is kept.
+        continuity_tolerance: Beyond the paper, only with ``posture_refinement`` and a
+            ``previous`` solution (docs/erik-algorithm.md, "Continuity"): candidates
+            whose combined error is within this of the best count as tied, and of the
+            tied ones the nearest to ``previous`` wins; 1e-3.
     """
 
     orientation_weight: float = 1.0
@@ -65,6 +69,7 @@ class Hyperparameters:
     nonconv_ccd_trick: bool = True
     posture_refinement: bool = True
     rescue: bool = True
+    continuity_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
         for f in _FLOATS:
@@ -123,6 +128,7 @@ class Hyperparameters:
             self.nonconv_ccd_trick,
             self.posture_refinement,
             self.posture_refinement and self.rescue,
+            self.continuity_tolerance,
         )
 
 
@@ -134,6 +140,7 @@ _FLOATS = (
     "ccd_precision",
     "disturbance",
     "lalut_step",
+    "continuity_tolerance",
 )
 _INTS = ("max_iterations", "max_ccd_iterations", "seed")
 _BOOLS = (
@@ -150,7 +157,7 @@ class KernelParams(NamedTuple):
     """``Hyperparameters`` as the compiled kernels read them (a numba-typed named tuple).
 
     Field names follow the hyperparameters; ``rescue`` is already ANDed with
-    ``refine`` (the rescue refines each of its seeds).
+    ``refine`` (the rescue refines each of its seeds); ``tie`` is ``continuity_tolerance``.
     """
 
     w_orientation: float
@@ -168,3 +175,4 @@ class KernelParams(NamedTuple):
     ccd_trick: bool
     refine: bool
     rescue: bool
+    tie: float

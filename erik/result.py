@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,11 @@ class Result:
         iterations: Main-loop iterations run.
         converged: ``error <= threshold``.
         status: Why the solver stopped: one of ``STATUSES``.
+        literal_orientation_error: Z(τ, Ω_EE) against the literal target, without the
+            §3.9 symmetric half-turn (equal to ``orientation_error`` when that was not
+            used); NaN when the solver does not report it.
+        half_turn_used: True when SymmetricEndpoint scored the end-point rolled by π
+            about its aim (``orientation_error`` is then the half-turned one's).
     """
 
     angles: FloatArray
@@ -40,6 +46,8 @@ class Result:
     iterations: int
     converged: bool
     status: str = STATUS_CONVERGED
+    literal_orientation_error: float = math.nan
+    half_turn_used: bool = False
 
     def __post_init__(self) -> None:
         a = np.array(self.angles, dtype=np.float64)
@@ -56,6 +64,8 @@ class Result:
         iterations: int,
         converged: bool,
         status: str,
+        literal: float = math.nan,
+        half_turn: bool = False,
     ) -> Result:
         """A Result from a fresh, read-only float64 array (n,) that no one else writes
         (taken as it is, not copied) and Python numbers: the solver's fast path, with no
@@ -72,6 +82,8 @@ class Result:
                 "iterations": iterations,
                 "converged": converged,
                 "status": status,
+                "literal_orientation_error": literal,
+                "half_turn_used": half_turn,
             },
         )
         return r
@@ -88,6 +100,9 @@ class BatchResult:
         converged: shape (P, T), bool.
         status: shape (P, T), int8 index into ``erik.result.STATUSES``.
         seconds: shape (P, T), wall-clock seconds per solve (measured inside the batch).
+        literal_orientation_error: shape (P, T), the orientation error without the §3.9
+            half-turn (``Result.literal_orientation_error``); None when not reported.
+        half_turn_used: shape (P, T), bool (``Result.half_turn_used``); None when not reported.
     """
 
     angles: FloatArray
@@ -98,8 +113,17 @@ class BatchResult:
     converged: BoolArray
     status: AnyArray
     seconds: FloatArray
+    literal_orientation_error: FloatArray | None = None
+    half_turn_used: BoolArray | None = None
 
     def __post_init__(self) -> None:
+        for f in (
+            "literal_orientation_error",
+            "half_turn_used",
+        ):
+            v = getattr(self, f)
+            if v is not None:
+                v.flags.writeable = False
         for f in (
             "angles",
             "error",

@@ -167,15 +167,15 @@ class Solver:
                 self._refill()
                 angles = self._pop()
             if v is None:
-                code, e, o, q, it = self._call(self._box, t, p, p, False, False, angles)
+                code, e, o, q, it, lit, half = self._call(self._box, t, p, p, False, False, angles)
             elif type(v) is _NDARRAY and v.dtype is _F64 and v.strides == _UNIT_STRIDE:
-                code, e, o, q, it = self._call(self._box, t, p, v, True, False, angles)
+                code, e, o, q, it, lit, half = self._call(self._box, t, p, v, True, False, angles)
             else:
                 code = -1
             if code >= 0:
                 if not JIT_ENABLED:
                     angles.setflags(write=False)
-                return Result._make(angles, e, o, q, it, code == 0, STATUSES[code])
+                return Result._make(angles, e, o, q, it, code == 0, STATUSES[code], lit, half)
         return self._solve_checked(t, p, v)
 
     def _solve_checked(self, target_wxyz: ArrayLike, posture_angles: ArrayLike, previous: ArrayLike | None) -> Result:
@@ -186,12 +186,12 @@ class Solver:
         has = previous is not None
         v = np.ascontiguousarray(self._angles(previous, "previous")) if has else p  # type: ignore[arg-type]
         angles = self._fresh_row()
-        code, e, o, q, it = self._call(self._box, t, p, v, has, True, angles)
+        code, e, o, q, it, lit, half = self._call(self._box, t, p, v, has, True, angles)
         if code < 0:  # a non-finite posture or previous (``_angles`` leaves that check to the kernel)
             what = "posture" if code == CODE_BAD_POSTURE else "previous"
             raise TargetError(f"{what}: contains NaN or infinite angles")
         angles.setflags(write=False)
-        return Result._make(angles, e, o, q, it, code == 0, STATUSES[code])
+        return Result._make(angles, e, o, q, it, code == 0, STATUSES[code], lit, half)
 
     def _refill(self) -> None:
         """32 more read-only (n_joints,) rows for the Results of ``solve``."""
@@ -256,7 +256,7 @@ class Solver:
             T,
             1 if grid else 0,
             np.empty((count, n)),
-            np.empty((count, 3)),
+            np.empty((count, 5)),
             np.empty(count, dtype=np.int64),
             np.empty(count, dtype=np.int64),
             np.empty(count),
@@ -273,6 +273,8 @@ class Solver:
             codes == 0,
             codes.astype(np.int8),
             io.seconds.reshape(shape),
+            io.errors[:, 3].reshape(shape).copy(),
+            io.errors[:, 4].reshape(shape) != 0.0,
         )
 
     @staticmethod

@@ -27,7 +27,7 @@ from typing import NamedTuple, cast
 
 import numpy as np
 
-from ._erik_base import Chain, Lut, Scratch
+from ._erik_base import ST_HALF_TURN, ST_LITERAL, Chain, Lut, Scratch
 from ._erik_pipeline import erik_solve
 from ._jit import JIT_ENABLED, njit
 from ._types import FloatArray
@@ -41,8 +41,9 @@ REFUSED = -9
 #: differently and may differ in the last bit); a target in between takes the full path.
 FAST_TOLERANCE = 0.999e-3
 
-#: What ``solve_call`` returns: (code, combined, orientation, posture, iterations).
-CallOutput = tuple[int, float, float, float, int]
+#: What ``solve_call`` returns: (code, combined, orientation, posture, iterations,
+#: literal orientation, half-turn used).
+CallOutput = tuple[int, float, float, float, int, float, bool]
 
 
 class Bundle(NamedTuple):
@@ -74,14 +75,15 @@ def solve_call(
         posture: Ψ (n,) [rad]; previous: (n,) [rad], read only when ``has_prev``.
         out: (n,) float64, receives the solution Θ [rad] (``s.best``).
     Returns:
-        ``(code, combined, orientation, posture error, iterations)``: the ``CODE_*``
+        ``(code, combined, orientation, posture error, iterations, literal orientation
+        error, half-turn used)`` (``erik._erik_base.literal_orientation``): the ``CODE_*``
         status of ``erik_solve``, or ``REFUSED`` / a negative ``CODE_BAD_*`` (nothing
         solved, ``out`` not written).
     """
     s = box.s
     n = s.posture.shape[0]
     if target.shape[0] != 4 or posture.shape[0] != n or (has_prev and previous.shape[0] != n) or out.shape[0] != n:
-        return REFUSED, 0.0, 0.0, 0.0, 0
+        return REFUSED, 0.0, 0.0, 0.0, 0, 0.0, False
     tg = s.target
     if checked:
         for i in range(4):
@@ -90,7 +92,7 @@ def solve_call(
         w, x, y, z = target[0], target[1], target[2], target[3]
         nn = math.sqrt(((w * w + x * x) + y * y) + z * z)  # erik.inputs.unit_rows, term by term
         if not abs(nn - 1.0) <= FAST_TOLERANCE:  # also refuses NaN and infinity
-            return REFUSED, 0.0, 0.0, 0.0, 0
+            return REFUSED, 0.0, 0.0, 0.0, 0, 0.0, False
         tg[0] = w / nn
         tg[1] = x / nn
         tg[2] = y / nn
@@ -102,11 +104,11 @@ def solve_call(
             s.previous[k] = previous[k]
     code = erik_solve(box.chain, box.lut, box.prm, s, has_prev)
     if code < 0:
-        return code, 0.0, 0.0, 0.0, 0
+        return code, 0.0, 0.0, 0.0, 0, 0.0, False
     for k in range(n):
         out[k] = s.best[k]
     st = s.state
-    return code, st[0], st[1], st[2], int(st[3])
+    return code, st[0], st[1], st[2], int(st[3]), st[ST_LITERAL], st[ST_HALF_TURN] != 0.0
 
 
 if JIT_ENABLED:

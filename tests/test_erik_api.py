@@ -223,3 +223,54 @@ def test_targets_near_the_unit_tolerance_follow_the_full_check():
         s.solve(np.array([np.inf, 0.0, 0.0, 0.0]), p)
     with pytest.raises(erik.TargetError, match="expected 5 joint angles"):
         s.solve(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(6))
+
+
+# --- issue 14 item 3: the literal orientation error and whether the half-turn was used ----
+
+
+def _own_end_orientation(sk: erik.Skeleton, th: np.ndarray) -> np.ndarray:
+    """The end-point's world orientation by our own FK (Ω_k = Ω_{k−1}·QAA(RA_k, θ_k))."""
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    for k in range(sk.n_joints):
+        a = np.asarray(sk.axes[k]) / np.linalg.norm(sk.axes[k])
+        h = th[k] / 2
+        w1, x1, y1, z1 = q
+        w2, (x2, y2, z2) = math.cos(h), math.sin(h) * a
+        q = np.array(
+            [
+                w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            ]
+        )
+    return q
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+@pytest.mark.parametrize("refined", [True, False])
+def test_literal_orientation_error_and_half_turn_flag(symmetric, refined):
+    sk = erik.preset("C")
+    hp = Hyperparameters(symmetric_endpoint=symmetric, posture_refinement=refined)
+    s = Solver(sk, hp)
+    P, T = _samples(sk, 60, 17)
+    b = s.solve_pairs(P, T)
+    used = 0
+    for i in range(len(P)):
+        r = s.solve(T[i], P[i])
+        tau = T[i] / np.linalg.norm(T[i])
+        q = _own_end_orientation(sk, r.angles)
+        literal = min(np.linalg.norm(tau - q), np.linalg.norm(tau + q)) / math.sqrt(2)
+        assert r.literal_orientation_error == pytest.approx(literal, abs=1e-12)
+        assert b.literal_orientation_error[i] == r.literal_orientation_error
+        assert bool(b.half_turn_used[i]) == r.half_turn_used
+        if not symmetric:
+            assert not r.half_turn_used
+            assert r.orientation_error == pytest.approx(literal, abs=1e-12)
+        elif r.half_turn_used:
+            used += 1
+            assert r.orientation_error < literal
+        else:
+            assert r.orientation_error == pytest.approx(literal, abs=1e-12)
+    if symmetric:
+        assert 0 < used < len(P)  # both happen on uniform random targets

@@ -1,0 +1,162 @@
+"""Continuity from frame to frame (issue 14 item 1), judged with maths written apart.
+
+The rule (docs/erik-algorithm.md, "Continuity"): with ``previous``, of the solutions
+whose combined error is within ``continuity_tolerance`` of the best, the nearest to
+``previous`` wins; a slow target track has no jump the limits do not force.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import erik
+
+ALPHA = 1.2
+
+
+# --- an FK and the paper's error function of our own (docs/conventions.md §1–2) -------------
+
+
+def _qmul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def _rotate(q, v):
+    return _qmul(_qmul(q, np.r_[0.0, v]), q * np.array([1, -1, -1, -1]))[1:]
+
+
+def _fk(sk, th):
+    q = np.array([1.0, 0, 0, 0])
+    pts = [np.zeros(3)]
+    for k in range(sk.n_joints):
+        a = np.asarray(sk.axes[k]) / np.linalg.norm(sk.axes[k])
+        q = _qmul(q, np.r_[math.cos(th[k] / 2), math.sin(th[k] / 2) * a])
+        pts.append(pts[-1] + _rotate(q, sk.segments[k]))
+    return q, np.array(pts)
+
+
+def _z(tau, q):
+    return min(np.linalg.norm(tau - q), np.linalg.norm(tau + q)) / math.sqrt(2)
+
+
+def _error(sk, th, tau, posture):
+    """Combined error (w_o 1, w_p 0.2, α 1.2, symmetric end-point) of a preset (aim +Y,
+    every segment non-zero): twisters (axis ∥ segment) are not counted."""
+    q, pts = _fk(sk, th)
+    flip = _qmul(np.r_[0.0, _rotate(q, np.array([0.0, 1.0, 0.0]))], q)  # half turn about the world aim
+    z = min(_z(tau, q), _z(tau, flip))
+    _, ref = _fk(sk, posture)
+    s = t = np.asarray(sk.segments[0]) / np.linalg.norm(sk.segments[0])
+    w, err, norm = 1.0, 0.0, 0.0
+    for k in range(sk.n_joints):
+        seg = np.asarray(sk.segments[k])
+        ax = np.asarray(sk.axes[k]) / np.linalg.norm(sk.axes[k])
+        if abs(ax @ seg) / np.linalg.norm(seg) > 1 - 1e-9:
+            continue
+        u, v = pts[k + 1] - pts[k], ref[k + 1] - ref[k]
+        u, v = u / np.linalg.norm(u), v / np.linalg.norm(v)
+        err += w * abs((1 - t @ v) / 2 - (1 - s @ u) / 2)
+        norm += w
+        w *= ALPHA
+        s, t = u, v
+    return z + 0.2 * (err / norm if norm else 0.0)
+
+
+def _unit(rng):
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def _turn(q, rng, degrees):
+    a = rng.normal(size=3)
+    a /= np.linalg.norm(a)
+    h = math.radians(degrees) / 2
+    r = _qmul(np.r_[math.cos(h), math.sin(h) * a], q)
+    return r / np.linalg.norm(r)
+
+
+def test_an_exact_tie_goes_to_previous():
+    """D ends in a twister: with the symmetric end-point its half-turn alternative has
+    the same error (own maths); given it as ``previous``, the solver keeps it."""
+    sk = erik.preset("D")
+    s = erik.Solver(sk)
+    rng = np.random.default_rng(3)
+    tested = 0
+    for _ in range(40):
+        posture = rng.uniform(sk.lower, sk.upper)
+        tau = _unit(rng)
+        r = s.solve(tau, posture)
+        alt = r.angles.copy()
+        alt[-1] += math.pi if alt[-1] < 0 else -math.pi
+        if not (sk.lower[-1] <= alt[-1] <= sk.upper[-1]):
+            continue
+        e, e_alt = _error(sk, r.angles, tau, posture), _error(sk, alt, tau, posture)
+        assert e_alt == pytest.approx(e, abs=1e-9)  # a true tie
+        w = s.solve(tau, posture, previous=alt)
+        assert np.abs(w.angles - alt).max() < np.abs(w.angles - r.angles).max()
+        tol = s.hyperparameters.continuity_tolerance
+        # it stays at ``previous`` unless its refinement found a clearly lower error nearby
+        assert np.abs(w.angles - alt).max() < 0.05 or _error(sk, w.angles, tau, posture) < e - tol
+        assert _error(sk, w.angles, tau, posture) <= e + tol + 1e-12
+        tested += 1
+    assert tested >= 20
+
+
+def test_the_cold_solve_keeps_its_answer():
+    """Continuity only acts with ``previous``: without it results are those of a batch."""
+    sk = erik.preset("C")
+    s = erik.Solver(sk)
+    rng = np.random.default_rng(4)
+    P = rng.uniform(sk.lower, sk.upper, size=(20, sk.n_joints))
+    T = np.array([_unit(rng) for _ in range(20)])
+    b = s.solve_pairs(P, T)
+    for i in range(20):
+        assert np.array_equal(s.solve(T[i], P[i]).angles, b.angles[i])
+
+
+@pytest.mark.parametrize("name", ["D", "E", "G"])
+def test_a_slow_track_has_no_jump(name):
+    """A target turning ≤ 1° per frame, solved with ``previous`` = the last frame: no
+    joint jumps by more than 20° (these tracks have no jump the limits force: the
+    warm solutions are never worse than the cold ones by more than the tolerance on
+    average), and the mean error, by our own maths, is within 0.002 of the cold solves'."""
+    sk = erik.preset(name)
+    s = erik.Solver(sk)
+    rng = np.random.default_rng(11)
+    posture = rng.uniform(sk.lower, sk.upper)
+    posture[-1] = 0.0
+    tau = _unit(rng)
+    prev = None
+    warm, cold = [], []
+    jumps = []
+    for _ in range(120):
+        tau = _turn(tau, rng, rng.uniform(0.5, 1.0))
+        r = s.solve(tau, posture, previous=prev)
+        c = s.solve(tau, posture)
+        if prev is not None:
+            jumps.append(math.degrees(np.abs(r.angles - prev).max()))
+        prev = r.angles
+        warm.append(_error(sk, r.angles, tau, posture))
+        cold.append(_error(sk, c.angles, tau, posture))
+    assert max(jumps) <= 20.0
+    assert np.mean(warm) <= np.mean(cold) + 0.002
+
+
+def test_tolerance_is_a_validated_hyperparameter():
+    with pytest.raises(erik.ErikError):
+        erik.Hyperparameters(continuity_tolerance=-1.0)
+    with pytest.raises(erik.ErikError):
+        erik.Hyperparameters(continuity_tolerance="0.001")
+    assert erik.Hyperparameters(continuity_tolerance=np.float32(0.002)).continuity_tolerance == pytest.approx(0.002)
