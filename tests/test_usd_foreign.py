@@ -337,6 +337,8 @@ def test_erik_files_read_as_before_same_angles_same_zero(repo):
     assert rig.skeleton == old.skeleton
     new = src.read_animation(rig)
     assert np.array_equal(new.angles_rad, old.angles_rad) and new.names == old.names
+    assert src.erik_form and new.rig.source is None  # written back in erik's form, as before
+    assert new.rig.joint_tokens == old.rig.joint_tokens and np.array_equal(new.rig.rest_rot, old.rig.rest_rot)
 
 
 def test_erik_file_keeps_the_rest_zero_when_bind_is_edited(tmp_path):

@@ -69,6 +69,8 @@ class UsdSource:
             skeleton's space, shape (4,) (identity when the root has no parent).
         animation_path: The bound SkelAnimation prim ("" when none).
         notes: What the reader decided and warned about, one line each.
+        erik_form: The file is erik's own form (``erik:axes`` over every joint, no
+            ``erik:chain`` / ``erik:zeroRule``): results are written in that form, as before.
     """
 
     path: pathlib.Path
@@ -83,6 +85,7 @@ class UsdSource:
     root_parent_rot: FloatArray
     animation_path: str = ""
     notes: tuple[str, ...] = ()
+    erik_form: bool = False
 
     @property
     def chain_tokens(self) -> tuple[str, ...]:
@@ -141,7 +144,8 @@ class UsdSource:
                 raise FileFormatError(p, where_n, f"has {len(names)} names but rotations has {len(times)} time samples")
         tcps = float(stage.GetTimeCodesPerSecond())
         tcs = np.array([0.0 if tc is None else float(tc) for tc in times])
-        urig = UsdRig.from_rig(rig, self.prim_path, self.chain_tokens, source=self)
+        # erik's own form is written back as before (its joints and rest transforms); any other onto the file
+        urig = UsdRig.from_rig(rig, self.prim_path, self.chain_tokens, source=None if self.erik_form else self)
         return JointAnimation(rig.skeleton, tuple(rig.names), tcs, tcs / tcps, theta, tuple(names), tcps, urig)
 
 
@@ -348,4 +352,5 @@ def read_usd_source(
         parent_rot,
         apath,
         tuple(notes),
+        has_erik and erik_chain_v is None and not prim.HasAttribute("erik:zeroRule") and chain == list(range(n_all)),
     )
