@@ -434,3 +434,20 @@ def Xform "T"
     assert np.degrees(turn.magnitude()) == pytest.approx(90.0)
     with pytest.raises(erik.ErikError, match=r"up_axis must be 'Y', 'Z' or None, got 'X'$"):
         usd.read_targets_usd(track, up_axis="X")
+
+
+def test_maya_houdini_style_skelroot_joint_names_and_agreeing_rest_and_bind(tmp_path):
+    """A SkelRoot, jointNames that differ from the paths, rest = parent-relative bind: no warning."""
+    r0, r1 = Rotation.from_rotvec((0.0, 0.0, 0.4)), Rotation.from_rotvec((0.3, 0.0, 0.0))
+    t1 = np.array([0.0, 2.0, 0.0])
+    rest = [_mat(r0.as_rotvec()), _mat(r1.as_rotvec(), t1)]
+    bind = [_mat(r0.as_rotvec()), _mat((r0 * r1).as_rotvec(), r0.apply(t1))]  # composed into skeleton space
+    names = 'uniform token[] jointNames = ["Hip", "Knee"]'
+    path = _file(tmp_path, ["j0", "j0/j1"], rest=rest, bind=bind, extra=names, skelroot=True, mpu=0.01)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        src = usd.read_usd_source(path, tip="Knee")
+    assert src.draft.names == ("Hip", "Knee") and src.draft.zero_rule == "bind" and src.notes == ()
+    x, y, z, w = r1.as_quat()
+    assert abs(abs(np.dot(src.draft.rest_rotations[1], [w, x, y, z])) - 1.0) < 1e-9
+    assert src.draft.frame.meters_per_unit == 0.01
