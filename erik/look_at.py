@@ -62,7 +62,7 @@ DIRECTION_TOL = math.radians(0.01)
 #: "aimed" when the aim axis and the tip → point direction differ by at most this [rad] (0.1°).
 AIM_TOL = math.radians(0.1)
 #: Direction iterations before giving up.
-MAX_ITERATIONS = 40
+MAX_ITERATIONS = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -307,17 +307,24 @@ def solve_look_at(
     err, _, want, tau, sol, r, tip, inside, _ = best
     if inside or err > aim_tol:
         # the iteration left the aim off (the solver's answer jumped between families, or the
-        # limits bind): polish the angles on the aim constraint alone (``_polish``), from the
-        # best iterate, then from the first solve and the reference pose
-        for start in (sol, first, ref, 0.5 * (ch.skeleton.lower + ch.skeleton.upper)):
-            pol = _polish(ch, p, start, aim_tol * 0.1)
-            if pol is not None and (inside or pol[0] < err):
-                err, sol, want, tip = pol
+        # limits bind): polish the angles on the aim constraint alone (``_polish``) from the
+        # best iterate and the reference pose, then (if neither aims) from the first solve and
+        # the middle of the limits; of the polished poses that aim, the one nearest the
+        # reference (the previous frame, else the best iterate) wins
+        near = ref if previous is not None else sol
+        found: list[tuple[float, FloatArray, FloatArray, FloatArray]] = []
+        for group in ((sol, ref), (first, 0.5 * (ch.skeleton.lower + ch.skeleton.upper))):
+            found += [pol for pol in (_polish(ch, p, start, aim_tol * 0.1) for start in group) if pol is not None]
+            if any(f[0] <= aim_tol for f in found):
+                break
+        ok = [f for f in found if f[0] <= aim_tol]
+        if found:
+            pick = min(ok, key=lambda f: float(np.abs(f[1] - near).max())) if ok else min(found, key=lambda f: f[0])
+            if inside or pick[0] < err:
+                err, sol, want, tip = pick
                 inside = False
                 tau = ch.target(ref_q, want, upv)
                 r = _rescore(solver, r, sol, tau, post)
-            if not inside and err <= aim_tol:
-                break
     if inside:
         st = LOOK_AT_INSIDE
     else:
@@ -335,7 +342,7 @@ def _aim_residual(ch: _Chain, p: FloatArray, th: FloatArray) -> tuple[FloatArray
 
 
 def _polish(
-    ch: _Chain, p: FloatArray, th0: FloatArray, tol: float, steps: int = 60
+    ch: _Chain, p: FloatArray, th0: FloatArray, tol: float, steps: int = 100
 ) -> tuple[float, FloatArray, FloatArray, FloatArray] | None:
     """Least-change angles that aim through ``p``: Levenberg–Marquardt on ``aim − (tip → p)``.
 

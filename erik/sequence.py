@@ -12,21 +12,23 @@ filter report), and ``solve_sequence`` is F calls of it, so scrubbing forward wi
 tests/test_sequence.py). ``erik.motion_filter.filter_trajectory`` of the solutions equals
 the filtered angles here: both step the same ``MotionFilter`` from the first solution.
 
+Points to look at (issue 14 item 4) go through the same loop: ``Stepper.step_point``
+turns each frame's point into a solve with ``erik.look_at.solve_look_at`` (warm-started
+and roll-referenced from the previous frame's solution), then the same jump, filter and
+report as an orientation frame.
+
 Shapes: F frames, n joints. Angles [rad]; deviations in degrees (a report for people).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
 
-from ._types import ArrayLike, BoolArray, FloatArray, IntArray
+from ._types import ArrayLike, FloatArray
 from .errors import ErikError
 from .interface import IKSolver
-from .motion_filter import DEFAULT_PRESET, DEFAULT_RATE_HZ, MotionFilter, ParamsLike, per_joint_params
+from .look_at import solve_look_at
+from .motion_filter import MotionFilter, per_joint_params
 from .result import Result
 from .sequence_report import (
     FilterReport,
@@ -35,80 +37,20 @@ from .sequence_report import (
     filter_report,
     frame_deviation_deg,
     frame_scores,
-    make_report,
 )
+from .sequence_types import FilterSpec, FrameResult, LookAtSpec, SequenceResult, collect
 
 __all__ = [
     "FilterReport",
     "FilterSpec",
     "FrameResult",
+    "LookAtSpec",
     "SequenceError",
     "SequenceResult",
     "Stepper",
     "filter_report",
     "solve_sequence",
 ]
-
-
-@dataclass(frozen=True)
-class FilterSpec:
-    """Which motion filter runs on the solutions, and at what rate.
-
-    Attributes:
-        params: ``FilterParams``, a preset name (``erik.motion_filter.PRESETS``), or a
-            sequence of n of those (per joint); default the filter's default preset.
-        rate_hz: The frames' rate R [Hz] (Δt = 1/R between frames), > 0.
-    """
-
-    params: ParamsLike = DEFAULT_PRESET
-    rate_hz: float = DEFAULT_RATE_HZ
-
-    def __post_init__(self) -> None:
-        r = self.rate_hz
-        if isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0:
-            raise SequenceError(f"FilterSpec.rate_hz must be a finite number of frames per second > 0, got {r!r}")
-
-
-@dataclass(frozen=True, eq=False)
-class FrameResult:
-    """One frame of ``Stepper.step``.
-
-    Attributes:
-        index: The frame's number since the stepper was made or reset (0 first).
-        angles: The solver's solution [rad], shape (n,), inside the limits (read-only).
-        error, orientation_error, posture_error: Its errors (Eq. 19–21), as ``Result``.
-        iterations, converged, status: As ``Result``.
-        jump_rad: ``max_k |θ_k − θ_prev,k|`` [rad] against the previous frame's solution
-            (or the ``previous`` the stepper was reset with; 0 for a first frame without).
-        result: The solver's ``Result`` itself (every field the solver reports).
-        filtered: The filter's output [rad], shape (n,), or None without a filter.
-        filtered_error, filtered_orientation_error, filtered_posture_error: The errors of
-            ``filtered`` (``erik.error_function.score``), or None without a filter.
-        deviation_deg: ``max_k |filtered_k − angles_k|`` [deg], or None without a filter.
-        over_threshold: The filtered error exceeds the threshold (False without a filter).
-    """
-
-    index: int
-    angles: FloatArray
-    error: float
-    orientation_error: float
-    posture_error: float
-    iterations: int
-    converged: bool
-    status: str
-    jump_rad: float
-    result: Result
-    filtered: FloatArray | None = None
-    filtered_error: float | None = None
-    filtered_orientation_error: float | None = None
-    filtered_posture_error: float | None = None
-    deviation_deg: float | None = None
-    over_threshold: bool = False
-
-    @property
-    def output(self) -> FloatArray:
-        """The pose to show or send [rad], shape (n,): ``filtered`` if filtered, else ``angles``."""
-        return self.angles if self.filtered is None else self.filtered
 
 
 class Stepper:
@@ -124,25 +66,37 @@ class Stepper:
         filter: A ``FilterSpec`` to filter the solutions, or None.
         previous: The solution [rad], shape (n,), of the frame before the first one (a
             warm start for frame 0), or None.
+        look_at: A ``LookAtSpec`` for ``step_point`` (points to look at), or None.
     Raises:
         SequenceError: a solver without ``solve``/``skeleton``, a filter that is not a
             ``FilterSpec``, bad filter parameters, or a ``previous`` of the wrong shape.
     """
 
-    def __init__(self, solver: IKSolver, filter: FilterSpec | None = None, previous: ArrayLike | None = None) -> None:
+    def __init__(
+        self,
+        solver: IKSolver,
+        filter: FilterSpec | None = None,
+        previous: ArrayLike | None = None,
+        look_at: LookAtSpec | None = None,
+    ) -> None:
         if not (hasattr(solver, "solve") and hasattr(solver, "skeleton")):
             raise SequenceError(
-                f"Stepper needs a solver (erik.Solver or a registered one), got {type(solver).__name__}"
+                f"Stepper needs a solver (erik.Solver or a registered one), not {type(solver).__name__}"
             )
         if filter is not None and not isinstance(filter, FilterSpec):
             raise SequenceError(
                 f"filter must be erik.sequence.FilterSpec(params, rate_hz) or None, got {type(filter).__name__}"
+            )
+        if look_at is not None and not isinstance(look_at, LookAtSpec):
+            raise SequenceError(
+                f"look_at must be erik.sequence.LookAtSpec(chain, …) or None, got {type(look_at).__name__}"
             )
         self._solver = solver
         self._skeleton = solver.skeleton
         self._hp = solver.hyperparameters
         self._n = solver.skeleton.n_joints
         self._spec = filter
+        self._look = look_at
         if filter is not None:
             try:
                 per_joint_params(filter.params, self._n)
@@ -205,13 +159,52 @@ class Stepper:
         Raises:
             SequenceError: a bad target or posture (the message names the frame).
         """
-        i = self._index
         t = np.asarray(target_wxyz, dtype=np.float64)
         p = np.asarray(posture_rad, dtype=np.float64)
         try:
             r = self._solver.solve(t, p, previous=self._prev)
         except ErikError as exc:
-            raise SequenceError(f"frame {i}: {exc}") from None
+            raise SequenceError(f"frame {self._index}: {exc}") from None
+        return self._advance(r, t, p, None)
+
+    def step_point(self, point: ArrayLike, posture_rad: ArrayLike, up: ArrayLike | None = None) -> FrameResult:
+        """Look at ``point`` in the next frame (``erik.look_at.solve_look_at``), then as ``step``.
+
+        Needs the stepper's ``look_at`` spec (the chain and its axes). The previous
+        frame's solution is the look-at's warm start and roll reference.
+
+        Args:
+            point: The point, shape (3,), in the spec's chain space [length unit].
+            posture_rad: The frame's target posture [rad], shape (n,).
+            up: An up direction, shape (3,), or None (roll free).
+        Returns:
+            FrameResult with ``look_at`` set; its errors are against the aimed orientation.
+        Raises:
+            SequenceError: no ``look_at`` spec, a bad point or posture (naming the frame).
+        """
+        if self._look is None:
+            raise SequenceError("step_point needs Stepper(..., look_at=erik.sequence.LookAtSpec(chain))")
+        lk = self._look
+        p = np.asarray(posture_rad, dtype=np.float64)
+        try:
+            la = solve_look_at(
+                self._solver,
+                lk.chain,
+                point,
+                p,
+                aim_axis=lk.aim_axis,
+                up=up,
+                up_axis=lk.up_axis,
+                from_root=lk.from_root,
+                previous=self._prev,
+            )
+        except ErikError as exc:
+            raise SequenceError(f"frame {self._index}: {exc}") from None
+        return self._advance(la.result, np.array(la.target_wxyz), p, la)
+
+    def _advance(self, r: Result, t: FloatArray, p: FloatArray, la: object) -> FrameResult:
+        """The one frame step after the solve: jump, warm start, filter, filtered errors."""
+        i = self._index
         # a writable float64 copy: the next frame's warm start (a read-only array would make
         # numba compile a second variant of the solver's entry point)
         sol = np.array(r.angles, dtype=np.float64)
@@ -220,10 +213,9 @@ class Stepper:
         self._index = i + 1
         angles = np.array(sol)
         angles.flags.writeable = False
+        base = (i, angles, r.error, r.orientation_error, r.posture_error, r.iterations, r.converged, r.status, jump, r)
         if self._spec is None:
-            return FrameResult(
-                i, angles, r.error, r.orientation_error, r.posture_error, r.iterations, r.converged, r.status, jump, r
-            )
+            return FrameResult(*base, look_at=la)  # type: ignore[arg-type]
         if self._filter is None:
             sk = self._skeleton
             self._filter = MotionFilter(sk.lower, sk.upper, self._spec.params, float(self._spec.rate_hz), sol)
@@ -231,107 +223,15 @@ class Stepper:
         filt.flags.writeable = False
         e, o, q = frame_scores(self._skeleton, filt, t, p, self._hp)
         return FrameResult(
-            i,
-            angles,
-            r.error,
-            r.orientation_error,
-            r.posture_error,
-            r.iterations,
-            r.converged,
-            r.status,
-            jump,
-            r,
-            filt,
-            e,
-            o,
-            q,
-            frame_deviation_deg(sol, filt),
-            e > self._hp.threshold,
+            *base,
+            filtered=filt,
+            filtered_error=e,
+            filtered_orientation_error=o,
+            filtered_posture_error=q,
+            deviation_deg=frame_deviation_deg(sol, filt),
+            over_threshold=e > self._hp.threshold,
+            look_at=la,  # type: ignore[arg-type]
         )
-
-
-@dataclass(frozen=True, eq=False)
-class SequenceResult:
-    """``solve_sequence`` output for F frames (every array read-only).
-
-    Attributes:
-        angles: The solver's solutions [rad], shape (F, n), inside the limits.
-        error, orientation_error, posture_error: Their errors (Eq. 19–21), shape (F,).
-        iterations: shape (F,), int64.
-        converged: shape (F,), bool (of the solutions, before any filter).
-        status: Why each solve stopped, length F (``erik.result.STATUSES``).
-        jump_rad: Per frame ``max_k |θ_f,k − θ_f−1,k|`` [rad], shape (F,) (frame 0: against
-            ``previous``, 0 without).
-        results: The solver's ``Result`` per frame (every field the solver reports).
-        filtered: The filter's output [rad], shape (F, n), or None without a filter.
-        report: The filter report (deviation, filtered errors, warnings), or None.
-    """
-
-    angles: FloatArray
-    error: FloatArray
-    orientation_error: FloatArray
-    posture_error: FloatArray
-    iterations: IntArray
-    converged: BoolArray
-    status: tuple[str, ...]
-    jump_rad: FloatArray
-    results: tuple[Result, ...]
-    filtered: FloatArray | None = None
-    report: FilterReport | None = None
-
-    def __len__(self) -> int:
-        return len(self.status)
-
-    @property
-    def output(self) -> FloatArray:
-        """The poses to write or send [rad], shape (F, n): ``filtered`` if filtered, else ``angles``."""
-        return self.angles if self.filtered is None else self.filtered
-
-    @property
-    def warnings(self) -> tuple[str, ...]:
-        """One-line warnings for the caller to print (the filter report's)."""
-        return () if self.report is None else self.report.warnings
-
-    def jumps_over(self, degrees: float) -> int:
-        """Frames whose jump exceeds ``degrees`` [deg]."""
-        return int((self.jump_rad > math.radians(degrees)).sum())
-
-
-def _ro(a: ArrayLike, dtype: type = np.float64) -> Any:
-    out: Any = np.array(a, dtype=dtype)
-    out.flags.writeable = False
-    return out
-
-
-def collect(frames: list[FrameResult], n: int, threshold: float) -> SequenceResult:
-    """A ``SequenceResult`` from the stepper's frames (in order)."""
-    F = len(frames)
-    filtered = frames[0].filtered is not None if F else False
-    report = None
-    filt = None
-    if filtered:
-        filt = _ro(np.stack([f.output for f in frames]))
-        report = make_report(
-            np.array([f.deviation_deg for f in frames], dtype=np.float64),
-            np.array(
-                [[f.filtered_error, f.filtered_orientation_error, f.filtered_posture_error] for f in frames],
-                dtype=np.float64,
-            ),
-            threshold,
-        )
-    return SequenceResult(
-        _ro(np.stack([f.angles for f in frames]) if F else np.zeros((0, n))),
-        _ro([f.error for f in frames]),
-        _ro([f.orientation_error for f in frames]),
-        _ro([f.posture_error for f in frames]),
-        _ro([f.iterations for f in frames], np.int64),
-        _ro([f.converged for f in frames], bool),
-        tuple(f.status for f in frames),
-        _ro([f.jump_rad for f in frames]),
-        tuple(f.result for f in frames),
-        filt,
-        report,
-    )
 
 
 def solve_sequence(
@@ -340,31 +240,47 @@ def solve_sequence(
     postures: ArrayLike,
     previous: ArrayLike | None = None,
     filter: FilterSpec | None = None,
+    *,
+    look_at: LookAtSpec | None = None,
+    up: ArrayLike | None = None,
 ) -> SequenceResult:
     """Solve F frames in order, each warm-started from the previous frame's solution.
 
-    The same code as ``Stepper(solver, filter, previous)`` stepped F times.
+    The same code as ``Stepper(solver, filter, previous, look_at)`` stepped F times
+    (``step``, or ``step_point`` with ``look_at``).
 
     Args:
         solver: Any ``erik.interface.IKSolver``.
-        targets: Target orientations (w, x, y, z), shape (F, 4), one per frame.
+        targets: Target orientations (w, x, y, z), shape (F, 4), one per frame; with
+            ``look_at``: points to look at, shape (F, 3).
         postures: Target postures [rad], shape (F, n), or (n,) for every frame.
         previous: The solution [rad], shape (n,), before frame 0 (a warm start), or None.
         filter: A ``FilterSpec`` to run the motion filter on the solutions, or None.
+        look_at: A ``LookAtSpec``: the targets are points (``erik.look_at``).
+        up: With ``look_at``: up directions, shape (F, 3) or (3,), or None (roll free).
     Returns:
-        SequenceResult (with ``filtered`` and ``report`` when filtered).
+        SequenceResult (with ``filtered`` and ``report`` when filtered, ``look_at`` for points).
     Raises:
         SequenceError: shapes, non-finite values or a bad target (naming the frame).
     """
     n = solver.skeleton.n_joints
+    width, what = (4, "(w, x, y, z)") if look_at is None else (3, "points (x, y, z)")
     try:
         tq = np.asarray(targets, dtype=np.float64)
     except (TypeError, ValueError):
-        raise SequenceError("targets: expected numbers of shape (F, 4) of (w, x, y, z)") from None
-    if tq.ndim != 2 or tq.shape[1] != 4:
-        raise SequenceError(f"targets: expected shape (F, 4) of (w, x, y, z), got {tq.shape}")
+        raise SequenceError(f"targets: expected numbers of shape (F, {width}) of {what}") from None
+    if tq.ndim != 2 or tq.shape[1] != width:
+        raise SequenceError(f"targets: expected shape (F, {width}) of {what}, got {tq.shape}")
     F = tq.shape[0]
     ps = broadcast_postures(postures, F, n)
-    stepper = Stepper(solver, filter, previous)
-    frames = [stepper.step(tq[i], np.ascontiguousarray(ps[i])) for i in range(F)]
+    stepper = Stepper(solver, filter, previous, look_at)
+    if look_at is None:
+        if up is not None:
+            raise SequenceError("up directions are for points to look at (give look_at=LookAtSpec(chain))")
+        frames = [stepper.step(tq[i], np.ascontiguousarray(ps[i])) for i in range(F)]
+    else:
+        ups = None if up is None else np.broadcast_to(np.asarray(up, dtype=np.float64), (F, 3))
+        frames = [
+            stepper.step_point(tq[i], np.ascontiguousarray(ps[i]), None if ups is None else ups[i]) for i in range(F)
+        ]
     return collect(frames, n, solver.hyperparameters.threshold)

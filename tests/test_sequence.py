@@ -177,3 +177,62 @@ def test_filter_report_refuses_mismatched_shapes(solver):
         filter_report(sk, np.tile([1.0, 0, 0, 0], (3, 1)), np.zeros(5), np.zeros((3, 5)), np.zeros((2, 5)))
     with pytest.raises(SequenceError, match=r"targets: expected shape \(3, 4\)"):
         filter_report(sk, np.zeros((2, 4)), np.zeros(5), np.zeros((3, 5)), np.zeros((3, 5)))
+
+
+def _tip_and_aim(sk, th):
+    """Tip (Superpoint) and aim direction with FK written here (docs/conventions.md §1)."""
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    p = np.zeros(3)
+    for k in range(sk.n_joints):
+        q = _qmul(q, _qaa(sk.axes[k], th[k]))
+        seg = sk.segments[k]
+        v = np.concatenate([[0.0], seg])
+        qc = q * np.array([1.0, -1.0, -1.0, -1.0])
+        p = p + _qmul(_qmul(q, v), qc)[1:]
+    a = np.concatenate([[0.0], sk.segments[-1] / np.linalg.norm(sk.segments[-1])])
+    return p, _qmul(_qmul(q, a), q * np.array([1.0, -1.0, -1.0, -1.0]))[1:]
+
+
+def test_points_to_look_at_go_through_the_same_loop(solver):
+    from erik.sequence import LookAtSpec
+
+    sk = solver.skeleton
+    t = np.linspace(0.0, 1.0, 25)
+    pts = np.stack([2.0 * np.cos(2 * t), 4.0 + 0.5 * t, 2.0 * np.sin(2 * t)], axis=1)  # a slow arc
+    spec = LookAtSpec(sk)
+    seq = solve_sequence(solver, pts, np.zeros(5), look_at=spec, filter=FilterSpec("Fast Smooth", 25.0))
+    st = Stepper(solver, FilterSpec("Fast Smooth", 25.0), look_at=spec)
+    for i in range(len(pts)):
+        f = st.step_point(pts[i], np.zeros(5))
+        assert np.array_equal(f.angles, seq.angles[i]) and np.array_equal(f.filtered, seq.filtered[i])
+        assert f.look_at.status == seq.look_at[i].status
+        tip, aim = _tip_and_aim(sk, seq.angles[i])
+        d = pts[i] - tip
+        assert math.degrees(math.atan2(np.linalg.norm(np.cross(aim, d)), aim @ d)) <= 0.1
+    assert seq.aim_error_deg.max() <= 0.1
+    assert not any(w.startswith("look-at") for w in seq.warnings)
+    assert seq.jump_rad.max() < math.radians(20.0)
+
+
+def test_frames_that_miss_their_point_are_warned_about():
+    from erik.sequence import LookAtSpec
+
+    joints = tuple(erik.Joint(f"j{k}", (1.0, 0, 0), (0, 1.0, 0), math.radians(-10), math.radians(10)) for k in range(3))
+    sk = erik.Skeleton(joints, name="stiff")
+    seq = solve_sequence(erik.Solver(sk), [[0.0, 5.0, 0.5], [0.0, -5.0, 0.0]], np.zeros(3), look_at=LookAtSpec(sk))
+    assert [r.status for r in seq.look_at] == ["aimed", "unreachable"]
+    assert len(seq.warnings) == 1 and seq.warnings[0].startswith(
+        "look-at: 1 of 2 frames do not aim through their point"
+    )
+    assert "\n" not in seq.warnings[0]
+
+
+def test_points_need_a_look_at_spec(solver):
+    with pytest.raises(SequenceError, match=r"step_point needs Stepper\(..., look_at="):
+        Stepper(solver).step_point([0.0, 3.0, 1.0], np.zeros(5))
+    with pytest.raises(SequenceError, match="up directions are for points to look at"):
+        solve_sequence(solver, np.tile([1.0, 0, 0, 0], (2, 1)), np.zeros(5), up=[0.0, 1.0, 0.0])
+    with pytest.raises(SequenceError, match=r"targets: expected shape \(F, 3\) of points"):
+        from erik.sequence import LookAtSpec
+
+        solve_sequence(solver, np.tile([1.0, 0, 0, 0], (2, 1)), np.zeros(5), look_at=LookAtSpec(solver.skeleton))
