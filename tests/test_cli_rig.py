@@ -379,3 +379,20 @@ def test_first_run_notice_before_the_solves(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(_options, "kernels_cached", lambda cache_dir=None: True)
     assert run("warp", LIB, "-t", YAW, "--csv", tmp_path / "o.csv", "--posture", "curious", "-q") == 0
     assert "compiling" not in capsys.readouterr().err
+
+
+def test_write_rig_file_of_a_urdf_rig_reads_back(tmp_path):
+    import numpy as np
+
+    from erik.io.rig_file import write_rig_file
+    from erik.io.rig_loader import load_rig
+
+    rig = load_rig(URDF).rig
+    limited = rig.with_limits(rig.lower * 0.5, rig.upper * 0.5)
+    path = write_rig_file(tmp_path / "arm.rig.toml", limited, skeleton_path=URDF, comment="half the range")
+    data = tomllib.loads(path.read_text())
+    assert "root" not in data and "tip" not in data  # URDF flags take link names, the rig holds joint names
+    back = load_rig(URDF, rig_file=path).rig
+    np.testing.assert_allclose(back.upper, limited.upper, atol=1e-15)
+    np.testing.assert_allclose(back.local_axes, rig.local_axes, atol=1e-15)
+    assert back.zero_rule == "urdf" and back.symmetric_endpoint is None  # not declared: off (docs/own-rig.md)

@@ -110,18 +110,23 @@ def _header(skeleton_path: PathLike, comment: str, rig_path: PathLike) -> list[s
 
 def _rig_lines(
     name: str,
-    root: str,
-    tip: str,
+    root: str | None,
+    tip: str | None,
     zero_rule: str,
     end: str,
     end_note: str,
     aim: FloatArray | None,
     sym: bool | None,
 ) -> list[str]:
+    chain = (
+        [f"root = {toml_string(root)}", f"tip = {toml_string(tip)}"]
+        if root and tip
+        else ["# root = …  tip = …  (URDF link names; default: the file's only chain)"]
+    )
     lines = [
         f"name = {toml_string(name)}",
-        f"root = {toml_string(root)}",
-        f"tip = {toml_string(tip)}",
+        "# the chain, as --root / --tip take it (USD joint names, URDF link names)",
+        *chain,
         "# the rest rule angle zero refers to (docs/own-rig.md, 'Angle zero'); a skeleton read",
         "# with another rule is refused, as every joint's zero would shift",
         f"zero_rule = {toml_string(zero_rule)}",
@@ -177,7 +182,8 @@ def write_rig_template(
     ``RigFile.apply`` with its joint's name); limits the draft knows are kept, the others
     written as ±180° with "set your limits"; the end segment is the draft's or a guess
     (``template_end_segment``). ``root`` / ``tip``: the chain's choice as ``--root`` /
-    ``--tip`` took it (URDF link names), default the draft's first and last joint.
+    ``--tip`` took it (URDF link names), default the draft's first and last joint (none
+    for a URDF draft).
     Returns the path written.
     """
     end, note = template_end_segment(draft)
@@ -186,8 +192,8 @@ def write_rig_template(
     lines += ['# A blank axis ("") must be filled in before --rig accepts the file.']
     lines += _rig_lines(
         draft.name,
-        draft.names[0] if root is None else root,
-        draft.names[-1] if tip is None else tip,
+        root if root is not None else (None if draft.zero_rule == "urdf" else draft.names[0]),
+        tip if tip is not None else (None if draft.zero_rule == "urdf" else draft.names[-1]),
         draft.zero_rule,
         _vec(end),
         note,
@@ -216,19 +222,30 @@ def write_rig_template(
     return _write(path, lines)
 
 
-def write_rig_file(path: PathLike, rig: Rig, *, skeleton_path: PathLike, comment: str = "") -> pathlib.Path:
+def write_rig_file(
+    path: PathLike,
+    rig: Rig,
+    *,
+    skeleton_path: PathLike,
+    comment: str = "",
+    root: str | None = None,
+    tip: str | None = None,
+) -> pathlib.Path:
     """A complete rig file of ``rig`` (every axis, limit and declaration), atomically.
 
     ``RigFile.apply`` of it on the draft of ``skeleton_path`` gives ``rig`` back (limits
     through degrees: to rounding). ``comment`` (any lines) is written at the top.
-    Returns the path written.
+    ``root`` / ``tip``: the chain as ``--root`` / ``--tip`` take it; default the rig's
+    first and last joint, except for a URDF rig (``zero_rule`` "urdf", whose flags take
+    link names): then none. Returns the path written.
     """
+    urdf = rig.zero_rule == "urdf"
     assert rig.aim_axis is not None
     lines = _header(skeleton_path, comment, path)
     lines += _rig_lines(
         rig.name,
-        rig.names[0],
-        rig.names[-1],
+        root if root is not None else (None if urdf else rig.names[0]),
+        tip if tip is not None else (None if urdf else rig.names[-1]),
         rig.zero_rule,
         _vec(rig.end_segment),
         "",
