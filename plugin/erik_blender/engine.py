@@ -26,6 +26,7 @@ from . import rig, rigmap, state
 # posture / target / solver caches live for the whole session, keyed by content
 _SOLVERS: dict[tuple[Any, ...], tuple[rigmap.RigMap, IKSolver]] = {}
 _LIBRARIES: dict[str, tuple[int, Any]] = {}
+_CHECKED: dict[tuple[Any, ...], str] = {}  # chain state (rig.spec_signature) → its problem, "" when it maps
 
 
 @dataclass
@@ -107,15 +108,39 @@ def _check_target(settings: Any) -> None:
         raise SkeletonError("the target must be another object than the armature")
 
 
-def setup_problem(settings: Any) -> str:
-    """Why ``setup`` would fail (the message of its error), or "" when it can run.
+def chain_problem(settings: Any) -> str:
+    """Why the panel's chain cannot be mapped (the message of its error), or "".
 
-    Cheap enough for an operator's ``poll()``: reads the chain and its bones and builds
-    the rig map (every chain check), builds no solver.
+    Reads the chain and its bones; the rig map is built (every chain check) once per
+    chain state (``rig.spec_signature``), so a ``poll()`` may call it on every redraw.
     """
     try:
         names = rig.chain_bone_names(settings.armature, settings.root_bone, settings.tip_bone)
-        build_rig_map(settings.armature, rig.bone_specs(settings.armature, names), False)
+        specs = rig.bone_specs(settings.armature, names)
+    except (ErikError, ValueError) as exc:
+        return str(exc)
+    key = (settings.armature.name, rig.spec_signature(specs))
+    if key not in _CHECKED:  # build_rig_map reads nothing but the specs
+        if len(_CHECKED) > 64:
+            _CHECKED.clear()
+        try:
+            build_rig_map(settings.armature, specs, False)
+            _CHECKED[key] = ""
+        except (ErikError, ValueError) as exc:
+            _CHECKED[key] = str(exc)
+    return _CHECKED[key]
+
+
+def setup_problem(settings: Any) -> str:
+    """Why ``setup`` would fail (the message of its error), or "" when it can run.
+
+    Cheap enough for an operator's ``poll()``: the chain's checks (``chain_problem``) and
+    the target's; builds no solver.
+    """
+    problem = chain_problem(settings)
+    if problem:
+        return problem
+    try:
         _check_target(settings)
     except (ErikError, ValueError) as exc:
         return str(exc)

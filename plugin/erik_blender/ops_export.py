@@ -26,18 +26,9 @@ def _able(cls: type[bpy.types.Operator], problem: str) -> bool:
     return True
 
 
-def chain_problem(settings: Any) -> str:
-    """Why the panel's chain cannot be mapped (the error's message), or ""."""
-    try:
-        export.chain_rig_map(settings)
-    except (ErikError, ValueError) as exc:
-        return str(exc)
-    return ""
-
-
 def library_problem(settings: Any) -> str:
     """Why no posture library can be exported now, or ""."""
-    problem = chain_problem(settings)
+    problem = engine.chain_problem(settings)
     if problem:
         return problem
     try:
@@ -57,7 +48,7 @@ class ERIK_OT_export_rig(bpy.types.Operator):
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
         s = _settings(context)
-        return s is not None and _able(cls, chain_problem(s))
+        return s is not None and _able(cls, engine.chain_problem(s))
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         s = context.scene.erik_ik
