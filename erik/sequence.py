@@ -28,7 +28,7 @@ from ._types import ArrayLike, FloatArray
 from .errors import ErikError
 from .interface import IKSolver
 from .look_at import solve_look_at
-from .motion_filter import MotionFilter, per_joint_params
+from .motion_filter import FilterParams, MotionFilter, per_joint_params
 from .result import Result
 from .sequence_report import (
     FilterReport,
@@ -59,7 +59,8 @@ class Stepper:
     State: the previous frame's solution (the next solve's ``previous``), the frame
     count, and the motion filter's state (position, velocity, acceleration) when a
     filter is given. The filter starts at rest at the first frame's solution, like
-    ``erik.motion_filter.filter_trajectory`` with its default ``initial_rad``.
+    ``erik.motion_filter.filter_trajectory`` with its default ``initial_rad``; a joint
+    with equal limits (fixed) is passed through unfiltered.
 
     Args:
         solver: Any ``erik.interface.IKSolver`` (``erik.Solver``, a classic solver).
@@ -103,6 +104,7 @@ class Stepper:
             except ErikError as exc:
                 raise SequenceError(f"filter: {exc}") from None
         self._filter: MotionFilter | None = None
+        self._movable = np.asarray(self._skeleton.upper > self._skeleton.lower)
         self._prev: FloatArray | None = None
         self._index = 0
         self.reset(previous)
@@ -216,11 +218,7 @@ class Stepper:
         base = (i, angles, r.error, r.orientation_error, r.posture_error, r.iterations, r.converged, r.status, jump, r)
         if self._spec is None:
             return FrameResult(*base, look_at=la)  # type: ignore[arg-type]
-        if self._filter is None:
-            sk = self._skeleton
-            self._filter = MotionFilter(sk.lower, sk.upper, self._spec.params, float(self._spec.rate_hz), sol)
-        filt = self._filter.step(sol)
-        filt.flags.writeable = False
+        filt = self._filtered(sol)
         e, o, q = frame_scores(self._skeleton, filt, t, p, self._hp)
         return FrameResult(
             *base,
@@ -232,6 +230,24 @@ class Stepper:
             over_threshold=e > self._hp.threshold,
             look_at=la,  # type: ignore[arg-type]
         )
+
+    def _filtered(self, sol: FloatArray) -> FloatArray:
+        """One filter step on the solution (read-only (n,) [rad]). A joint whose limits are
+        equal (a fixed joint, which ``MotionFilter`` refuses) is not filtered: it holds its one value."""
+        spec = self._spec
+        assert spec is not None
+        sk = self._skeleton
+        m = self._movable
+        if self._filter is None and m.any():
+            params = spec.params
+            if not isinstance(params, (str, FilterParams)):
+                params = [q for q, keep in zip(per_joint_params(params, self._n), m, strict=True) if keep]
+            self._filter = MotionFilter(sk.lower[m], sk.upper[m], params, float(spec.rate_hz), sol[m])
+        out = sol.copy()
+        if self._filter is not None:
+            out[m] = self._filter.step(sol[m])
+        out.flags.writeable = False
+        return out
 
 
 def solve_sequence(

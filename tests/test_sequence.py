@@ -236,3 +236,18 @@ def test_points_need_a_look_at_spec(solver):
         from erik.sequence import LookAtSpec
 
         solve_sequence(solver, np.tile([1.0, 0, 0, 0], (2, 1)), np.zeros(5), look_at=LookAtSpec(solver.skeleton))
+
+
+def test_a_fixed_joint_passes_the_filter_unchanged():
+    joints = (
+        erik.Joint("a", (0.0, 1.0, 0.0), (0.0, 1.0, 0.0), -2.0, 2.0),
+        erik.Joint("fixed", (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), 0.3, 0.3),
+        erik.Joint("b", (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), -2.0, 2.0),
+    )
+    sk = erik.Skeleton(joints, name="with a fixed joint")
+    solver = erik.Solver(sk)
+    tq = _track(30, 6)
+    seq = solve_sequence(solver, tq, np.zeros(3), filter=FilterSpec(["Heavy", "Heavy", "Fast Smooth"], 50.0))
+    assert np.all(seq.filtered[:, 1] == 0.3)
+    moving = filter_trajectory(seq.angles[:, [0, 2]], [-2.0, -2.0], [2.0, 2.0], ["Heavy", "Fast Smooth"], 50.0)
+    assert np.array_equal(seq.filtered[:, [0, 2]], moving)
