@@ -17,7 +17,10 @@ and measures:
   each with a new random reachable target, warm-started like Live;
 - ``live``: a whole Live update as the animator sees it: move the target, let Blender
   re-evaluate (``view_layer.update()``), the depsgraph handler reads the keyed pose from
-  the action, solves, writes the pose bones.
+  the action, solves, writes the pose bones;
+- ``setup``: what every solve does before solving: read the chain's bones and look up the
+  rig map and solver by every flag that matters (``engine.setup``, a cache hit);
+- ``poll``: a button's ``poll()`` (``engine.setup_problem``).
 
 Prints one line per (path, preset) with solves per second and the median time. Nothing
 here is asserted: figures depend on the machine (see docs/blender.md for ours).
@@ -139,6 +142,16 @@ def _child(zip_path: str, presets: list, seconds: float) -> None:
             "converged": conv / len(times),
             "first_calls_s": first_s,
         }
+        # the chain read and checked before every solve (cache hit: docs/blender.md, "The chain is
+        # checked on every solve") and a button's poll()
+        checks = {}
+        for what, fn in (("setup", engine.setup), ("poll", engine.setup_problem)):
+            ct = []
+            for _ in range(300):
+                t0 = time.perf_counter()
+                fn(s)
+                ct.append(time.perf_counter() - t0)
+            checks[what] = {"n": len(ct), "per_s": len(ct) / sum(ct), "median_ms": 1e3 * float(np.median(ct))}
         # whole Live updates through Blender
         with bpy.context.temp_override(scene=scene):
             s.live = True
@@ -159,7 +172,7 @@ def _child(zip_path: str, presets: list, seconds: float) -> None:
             "median_ms": 1e3 * float(np.median(ltimes)),
             "solved": done,
         }
-        out["presets"][name] = {"solve": solve, "live": live_stats}
+        out["presets"][name] = {"solve": solve, "live": live_stats, **checks}
     print("RESULT " + json.dumps(out))
 
 
@@ -225,6 +238,16 @@ def main(argv=None) -> int:
                     f"{label:<7} {name:<6} {'live':<6} {lv['per_s']:>11,.0f} {lv['median_ms']:>10.3f} {lv['n']:>6}  "
                     f"{lv['solved']} Live solves (target move → depsgraph → solve → pose)"
                 )
+                for what, note in (
+                    ("setup", "chain read + checked against the cache key (every solve)"),
+                    ("poll", "a button's poll(): the chain's checks, once per chain state"),
+                ):
+                    c = r.get(what)
+                    if c:
+                        print(
+                            f"{label:<7} {name:<6} {what:<6} {c['per_s']:>11,.0f} {c['median_ms']:>10.3f} {c['n']:>6}  "
+                            f"{note}"
+                        )
     return 0
 
 
