@@ -451,3 +451,22 @@ def test_maya_houdini_style_skelroot_joint_names_and_agreeing_rest_and_bind(tmp_
     x, y, z, w = r1.as_quat()
     assert abs(abs(np.dot(src.draft.rest_rotations[1], [w, x, y, z])) - 1.0) < 1e-9
     assert src.draft.frame.meters_per_unit == 0.01
+
+
+def test_parse_errors_are_trimmed_to_file_line_column_and_the_parsers_words(tmp_path):
+    """Issue 13 item 8: no OpenUSD internals, the line:column kept."""
+    deep = tmp_path / "deep.usda"
+    deep.write_text('#usda 1.0\n\ndef Xform "a"\n{\n    double x = 1\n    double y = (\n}\n')
+    with pytest.raises(
+        FileFormatError, match=r"deep\.usda:7:1: not a readable USD file: parse error: unexpected '}' in </a.y>$"
+    ) as e:
+        usd.read_usd_source(deep)
+    assert "pxrInternal" not in str(e.value) and ".cpp" not in str(e.value)
+    binary = tmp_path / "bad.usdc"
+    binary.write_bytes(b"PXR-USDC garbage")
+    with pytest.raises(FileFormatError, match=r"bad\.usdc: not a readable USD file: File too small to contain"):
+        usd.read_usd_source(binary)
+    other = tmp_path / "hello.usda"
+    other.write_text("hello")
+    with pytest.raises(FileFormatError, match=r"hello\.usda: not a readable USD file: .*is not a valid usda layer$"):
+        usd.read_usd_source(other)

@@ -103,8 +103,16 @@ def parse_error(text: str) -> tuple[str, str]:
     for m in msgs:
         hit = re.match(r"^.*?:(\d+):(\d+):\s*(.*)$", m)
         if hit:
-            return f":{hit.group(1)}:{hit.group(2)}", hit.group(3)
-    return "", msgs[0]
+            return f":{hit.group(1)}:{hit.group(2)}", _plain_words(hit.group(3))
+    return "", _plain_words(msgs[0])
+
+
+def _plain_words(msg: str) -> str:
+    """The parser's message without C++ names (PEGTL's "parse error matching <rule> at 'x'": "unexpected 'x'")."""
+    hit = re.match(r"^parse error matching .* at ('.*?'|\S+)(.*)$", msg)
+    if hit:
+        return f"parse error: unexpected {hit.group(1)}{hit.group(2)}"
+    return re.sub(r"pxrInternal_\w+?__pxrReserved__(?:_pegtl)?::|Sdf_TextFileFormatParser::", "", msg)
 
 
 def open_stage(path: PathLike) -> tuple[pathlib.Path, Any]:
