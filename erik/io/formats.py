@@ -5,6 +5,7 @@ No third-party import here: the CLI and ``erik.robot`` check suffixes without Op
 
 from __future__ import annotations
 
+import os
 import pathlib
 
 #: USD files erik reads (``.usdz`` packages are read-only for OpenUSD's writers).
@@ -19,6 +20,8 @@ SKELETON_TABLE_SUFFIXES: tuple[str, ...] = (".json", ".toml")
 SKELETON_USD_SUFFIXES: tuple[str, ...] = USD_WRITE_SUFFIXES
 #: Every skeleton file erik reads.
 SKELETON_SUFFIXES: tuple[str, ...] = SKELETON_TABLE_SUFFIXES + SKELETON_USD_SUFFIXES
+#: URDF robot descriptions (erik.io.urdf, docs/urdf.md).
+URDF_SUFFIXES: tuple[str, ...] = (".urdf",)
 
 
 def suffix_of(path: str | pathlib.Path) -> str:
@@ -29,6 +32,11 @@ def suffix_of(path: str | pathlib.Path) -> str:
 def is_usd(path: str | pathlib.Path, *, writing: bool = False) -> bool:
     """Whether ``path`` names a USD file erik reads (or, with ``writing``, writes)."""
     return suffix_of(path) in (USD_WRITE_SUFFIXES if writing else USD_READ_SUFFIXES)
+
+
+def is_urdf(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` names a URDF file (by its suffix, any case)."""
+    return suffix_of(os.fspath(path)) in URDF_SUFFIXES
 
 
 def is_csv(path: str | pathlib.Path) -> bool:
@@ -53,11 +61,13 @@ __all__ = [
     "SKELETON_SUFFIXES",
     "SKELETON_TABLE_SUFFIXES",
     "SKELETON_USD_SUFFIXES",
+    "URDF_SUFFIXES",
     "USD_READ_SUFFIXES",
     "USD_WRITE_SUFFIXES",
     "describe",
     "describe_choices",
     "is_csv",
+    "is_urdf",
     "is_usd",
     "suffix_of",
 ]

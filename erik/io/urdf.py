@@ -42,21 +42,16 @@ from ..errors import FileFormatError
 from ..rig_draft import RigDraft
 from ..rig_model import RigFrame
 from ..rotations import quat_conjugate, quat_multiply, quat_normalize, quat_rotate
+from .formats import URDF_SUFFIXES as URDF_SUFFIXES
+from .formats import is_urdf as is_urdf
 from .urdf_xml import MOVING_TYPES, REFUSED_TYPES, UrdfJoint, UrdfTree, parse_urdf
 
 __all__ = ["URDF_AIM_AXIS", "URDF_SUFFIXES", "UrdfSource", "is_urdf", "read_urdf"]
 
-#: URDF files (erik.io.formats holds the other suffixes; kept here until it names this one).
-URDF_SUFFIXES: tuple[str, ...] = (".urdf",)
 #: The aim axis of a URDF rig's end-point, in the tip link's frame: +Z (ROS tool frames, REP 103/199).
 URDF_AIM_AXIS: tuple[float, float, float] = (0.0, 0.0, 1.0)
 #: A range this far above one turn [rad] is π written with few digits (±3.1416): narrowed without a note.
 _ROUNDED_PI = 1e-3
-
-
-def is_urdf(path: str | os.PathLike[str]) -> bool:
-    """Whether ``path`` names a URDF file (by its suffix)."""
-    return os.fspath(path).lower().endswith(URDF_SUFFIXES)
 
 
 @dataclass(frozen=True, eq=False)

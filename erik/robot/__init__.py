@@ -4,8 +4,8 @@ This subpackage is the only part of erik that imports pyserial (lazily, when a p
 opened, in erik.robot.port), so calibration files and encoders work without it. See
 docs/robot.md.
 
-Modules: ``calibration`` (TOML files, joint and servo limits; its rules in
-``calibration_checks``), ``protocols`` (wire
+Modules: ``calibration`` (joint and servo limits; its TOML reader ``calibration_file``, its
+rules ``calibration_checks``, the rig zero it refers to ``calibration_zero``), ``protocols`` (wire
 encoders and parsers), ``pipeline`` (filter → clamp → encode), ``timing`` (output ticks,
 reconnect back-off), ``port`` (the serial link), ``stats`` (counters), ``bridge`` (the
 output thread), ``player`` (animations, ``play``, offline ``simulate`` / ``dry_run``),
@@ -19,8 +19,8 @@ device and port on a fake clock: ``SimulatedPort``, ``FakeClock``, ``make_device
 from .bridge import Bridge as Bridge
 from .calibration import Calibration as Calibration
 from .calibration import JointCalibration as JointCalibration
-from .calibration import load_calibration as load_calibration
-from .calibration import parse_calibration as parse_calibration
+from .calibration_file import load_calibration as load_calibration
+from .calibration_file import parse_calibration as parse_calibration
 from .device_model import make_device_model as make_device_model
 from .fake_port import FakeClock as FakeClock
 from .fake_port import SimulatedPort as SimulatedPort

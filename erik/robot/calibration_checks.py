@@ -17,6 +17,7 @@ What is refused, and why (docs/robot.md, "Calibration file"):
   would be pinned at one servo limit;
 - two joints with one name, or one channel (two Set Target commands for one Maestro
   channel, one Dynamixel ID twice in a Sync Write);
+- a ``rig_zero`` that is not the 12 hex digits of a rig's zero (erik.robot.calibration_zero);
 - for the Maestro, a pulse below ``MAESTRO_MIN_PULSE_US``: a target of 0 tells the
   Maestro to stop sending pulses (the servo goes limp), and 64 µs is the shortest pulse
   it generates (Pololu Maestro user's guide, channel settings and §9).
@@ -188,9 +189,25 @@ def joint_problem(v: Mapping[str, Any], style: KeyStyle = ATTRIBUTE_KEYS) -> str
 
 
 def robot_problem(
-    name: object, baudrate: object, dynamixel_address: object, dynamixel_bytes: object, maestro_multi: object
+    name: object,
+    baudrate: object,
+    dynamixel_address: object,
+    dynamixel_bytes: object,
+    maestro_multi: object,
+    rig_zero: object = None,
 ) -> str | None:
-    """What is wrong with the robot-wide settings (the ``[robot]`` table), or None."""
+    """What is wrong with the robot-wide settings (the ``[robot]`` table), or None.
+
+    ``rig_zero`` (optional): the digest of the rig zero the servos were calibrated against,
+    12 hex digits as ``erik.io.robot_csv.RigZero.digest`` (docs/robot.md, "Angle zero").
+    """
+    if rig_zero is not None and not (
+        isinstance(rig_zero, str) and len(rig_zero) == 12 and all(c in "0123456789abcdef" for c in rig_zero)
+    ):
+        return (
+            f"[robot] rig_zero must be the 12 lower-case hex digits of a rig zero (`erik stream --dry-run` prints "
+            f"the line to paste), got {rig_zero!r}"
+        )
     if not isinstance(name, str) or not name:
         return "[robot] name must be a non-empty string"
     for key, v, lo, hi in (("baudrate", baudrate, 1, None), ("dynamixel_address", dynamixel_address, 0, 0xFFFF)):

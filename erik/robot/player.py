@@ -28,7 +28,8 @@ from ..errors import FileFormatError, ParameterError
 from ..io.formats import CSV_SUFFIXES, USD_READ_SUFFIXES, describe, is_csv, is_usd, suffix_of
 from ..motion_filter import DEFAULT_PRESET, DEFAULT_RATE_HZ, get_preset
 from .bridge import Bridge
-from .calibration import Calibration, load_calibration
+from .calibration import Calibration
+from .calibration_file import load_calibration
 from .pipeline import FilterSpec, FramePipeline, ProtocolSpec
 from .protocols import Protocol, make_protocol
 
