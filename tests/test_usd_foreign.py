@@ -470,3 +470,14 @@ def test_parse_errors_are_trimmed_to_file_line_column_and_the_parsers_words(tmp_
     other.write_text("hello")
     with pytest.raises(FileFormatError, match=r"hello\.usda: not a readable USD file: .*is not a valid usda layer$"):
         usd.read_usd_source(other)
+
+
+def test_an_animated_skeleton_transform_is_noted_and_its_first_sample_taken(tmp_path):
+    xform = """double3 xformOp:translate.timeSamples = { 1: (0, 0, 1), 5: (0, 0, 9) }
+        uniform token[] xformOpOrder = ["xformOp:translate"]"""
+    src = usd.read_usd_source(_file(tmp_path, ["a"], rest=[_mat()], xform=xform))
+    np.testing.assert_allclose(src.draft.frame.translation, [0, 0, 1])
+    assert src.notes == (
+        f"{tmp_path / 'f.usda'}: the skeleton's world transform is animated (/World/Obj); "
+        "its first time sample is the frame",
+    )
