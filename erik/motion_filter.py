@@ -315,6 +315,11 @@ def filter_trajectory(
 ) -> FloatArray:
     """Filter a whole set-point sequence sampled at ``rate_hz``.
 
+    The filter alone. Solving a track *and* filtering it is ``erik.sequence.solve_sequence``
+    (or its ``Stepper``), the one warm-start + filter loop, whose filtered angles equal this
+    function of its solutions bit for bit and which also reports the filter's deviation
+    and the filtered errors (docs/motion.md).
+
     Args:
         setpoints_rad: Set-points [rad], shape (F, n), one row per output sample.
         lower_rad, upper_rad: Position limits [rad], shape (n,).
