@@ -389,12 +389,19 @@ def _polish(
 
 
 def _rescore(solver: IKSolver, r: Result, th: FloatArray, tau: FloatArray, posture: FloatArray) -> Result:
-    """A ``Result`` for polished angles: errors re-scored against the aimed target and the posture."""
+    """A ``Result`` for polished angles: errors re-scored against the aimed target and the
+    posture (``erik.error_function.score``), the literal orientation error without the §3.9
+    half-turn, and the status made to agree with ``converged``."""
     from .error_function import score
+    from .result import STATUS_CONVERGED, STATUS_STUCK
 
-    e = score(solver.skeleton, th, tau, posture, hyperparameters=solver.hyperparameters)
     hp = solver.hyperparameters
-    return Result(th, e.combined, e.orientation, e.posture, r.iterations, e.combined <= hp.threshold, r.status)
+    e = score(solver.skeleton, th, tau, posture, hyperparameters=hp)
+    literal = score(solver.skeleton, th, tau, posture, hyperparameters=hp, symmetric_endpoint=False).orientation
+    conv = e.combined <= hp.threshold
+    status = STATUS_CONVERGED if conv else (STATUS_STUCK if r.status == STATUS_CONVERGED else r.status)
+    half = bool(hp.symmetric_endpoint) and literal > e.orientation + 1e-12
+    return Result(th, e.combined, e.orientation, e.posture, r.iterations, conv, status, literal, half)
 
 
 def _towards(p: FloatArray, tip: FloatArray, fallback: FloatArray) -> FloatArray:

@@ -160,6 +160,18 @@ class SequenceResult:
         return tuple(out) + (() if self.report is None else self.report.warnings)
 
     @property
+    def literal_orientation_error(self) -> FloatArray:
+        """Per frame Z against the literal target, without the §3.9 half-turn, shape (F,)
+        (``Result.literal_orientation_error``; NaN where the solver does not report it)."""
+        return _ro([getattr(r, "literal_orientation_error", math.nan) for r in self.results])
+
+    @property
+    def half_turn_used(self) -> BoolArray:
+        """Per frame: the symmetric end-point scored the end-point rolled by π, shape (F,), bool."""
+        out: BoolArray = _ro([bool(getattr(r, "half_turn_used", False)) for r in self.results], bool)
+        return out
+
+    @property
     def aim_error_deg(self) -> FloatArray | None:
         """Per frame the look-at's aim error [deg], shape (F,), or None for orientation targets."""
         if self.look_at is None:

@@ -249,3 +249,13 @@ def test_refusals(kwargs, error, message):
 def test_a_chain_that_is_not_the_solvers_is_refused():
     with pytest.raises(ErikError, match=r"the solver's skeleton 'C' is not the chain of 'D'"):
         solve_look_at(erik.Solver(erik.preset("C")), erik.preset("D"), [1.0, 2.0, 0.0], np.zeros(5))
+
+
+def test_a_polished_result_reports_its_literal_orientation_error():
+    sk = _lamp()
+    solver = erik.Solver(sk)
+    for p in ([0.25, 0.55, 0.35], [0.05, 0.2, 0.3], [1.5, 0.2, -1.0]):
+        r = solve_look_at(solver, sk, p, np.zeros(6))
+        lit = r.result.literal_orientation_error
+        assert math.isfinite(lit) and lit >= r.result.orientation_error - 1e-12
+        assert r.result.converged == (r.result.status == "converged")

@@ -251,3 +251,15 @@ def test_a_fixed_joint_passes_the_filter_unchanged():
     assert np.all(seq.filtered[:, 1] == 0.3)
     moving = filter_trajectory(seq.angles[:, [0, 2]], [-2.0, -2.0], [2.0, 2.0], ["Heavy", "Fast Smooth"], 50.0)
     assert np.array_equal(seq.filtered[:, [0, 2]], moving)
+
+
+def test_literal_orientation_error_and_half_turn_per_frame(solver):
+    tq = _track(40, 7, step_deg=5.0)
+    seq = solve_sequence(solver, tq, np.zeros(5))
+    assert seq.literal_orientation_error.shape == (40,) and seq.half_turn_used.dtype == bool
+    for f in range(40):
+        om = _end_orientation(solver.skeleton, seq.angles[f])
+        z = min(np.linalg.norm(tq[f] - om), np.linalg.norm(tq[f] + om)) / math.sqrt(2)  # Eq. 20, literal
+        assert seq.literal_orientation_error[f] == pytest.approx(z, abs=1e-9)
+        if not seq.half_turn_used[f]:
+            assert seq.literal_orientation_error[f] == pytest.approx(seq.orientation_error[f], abs=1e-12)
