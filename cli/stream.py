@@ -16,9 +16,12 @@ import numpy as np
 from erik.motion_filter import DEFAULT_PRESET, DEFAULT_RATE_HZ, PRESETS
 from erik.robot import PROTOCOL_NAMES
 from erik.robot.calibration import Calibration
+from erik.robot.calibration_zero import load_rig_to_check
 from erik.robot.player import DryRun, dry_run, load_stream
 from erik.robot.session import Progress, StreamInterrupted, StreamSummary, signal_name, stream_animation
 from erik.robot.stats import BridgeStats
+
+from ._options import chain_options
 
 
 def _per_joint(calibration: Calibration, counts: tuple[int, ...]) -> str:
@@ -162,6 +165,23 @@ def _dry_run_line(result: DryRun, calibration: Calibration, rate_hz: float) -> s
 @click.option(
     "--dry-run", "dry_run_flag", is_flag=True, help="Print the frames that would be sent (computed offline, no port)."
 )
+@click.option(
+    "--skeleton",
+    "skeleton_path",
+    default=None,
+    metavar="FILE",
+    type=click.Path(dir_okay=False),
+    help="Check the animation's recorded angle zero against this skeleton (a URDF, a USD file, a preset).",
+)
+@click.option(
+    "--rig",
+    "rig_path",
+    default=None,
+    metavar="RIG.toml",
+    type=click.Path(dir_okay=False),
+    help="Rig file completing --skeleton (default skeleton: the one the rig file names).",
+)
+@chain_options()
 @click.option("--quiet", "-q", is_flag=True, help="Only print the summary.")
 def stream(
     animation: str,
@@ -176,6 +196,10 @@ def stream(
     baudrate: int | None,
     no_rest: bool,
     dry_run_flag: bool,
+    skeleton_path: str | None,
+    rig_path: str | None,
+    root: str | None,
+    tip: str | None,
     quiet: bool,
 ) -> None:
     """Stream ANIMATION (.csv or .usda) to a servo controller, filtered and clamped.
@@ -192,11 +216,19 @@ def stream(
     --no-rest), then print the summary; a second signal stops at once and prints where
     the robot was left. Exit status 130 for Ctrl-C, 128 + the signal number otherwise.
 
+    Angle zero: a robot CSV that records the zero it was written against is refused when
+    it differs from the calibration's [robot] rig_zero, or from the rig of --skeleton /
+    --rig, before any port is opened; the zero played against is printed first.
+
     Docs: docs/robot.md.
     """
     if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 1000.0):
         raise click.BadParameter(f"must be between 1 and 1000 Hz, got {rate_hz:g}", param_hint="--rate")
-    source = load_stream(animation, calibration_path, protocol, filter_name)
+    if (root is not None or tip is not None) and skeleton_path is None and rig_path is None:
+        raise click.UsageError("--root / --tip choose the chain of --skeleton (or of --rig's skeleton); give one")
+    to_check = load_rig_to_check(skeleton_path, rig_path, root=root, tip=tip)
+    rig, rig_source = to_check if to_check is not None else (None, "")
+    source = load_stream(animation, calibration_path, protocol, filter_name, rig=rig, rig_source=rig_source)
     calibration, proto = source.calibration, source.protocol
     if not quiet:
         click.echo(
@@ -205,6 +237,7 @@ def stream(
         )
         if source.unused_joints:
             click.echo(f"note: animation joint(s) without calibration, not sent: {', '.join(source.unused_joints)}")
+        click.echo(source.zero.line())
 
     if dry_run_flag:
         result = dry_run(

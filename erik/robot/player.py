@@ -5,7 +5,8 @@ their own times (24 fps, 30 fps, whatever the file has), while the bridge's outp
 thread filters and sends at its own fixed rate.
 
 - ``load_animation``: a robot CSV or USD joint animation; ``load_stream`` also loads the
-  calibration and puts the joints in its order.
+  calibration, puts the joints in its order and refuses angles measured from another
+  zero than the servos' (erik.robot.calibration_zero), all before a port is opened.
 - ``play``: submit the frames to a started Bridge (erik.robot.session runs a whole live
   run around it).
 - ``simulate``: the frames a Bridge would send, offline; ``dry_run``: the same for the
@@ -27,9 +28,11 @@ from .._types import ArrayLike, BoolArray, FloatArray, IntArray
 from ..errors import FileFormatError, ParameterError
 from ..io.formats import CSV_SUFFIXES, USD_READ_SUFFIXES, describe, is_csv, is_usd, suffix_of
 from ..motion_filter import DEFAULT_PRESET, DEFAULT_RATE_HZ, get_preset
+from ..rig_model import Rig
 from .bridge import Bridge
 from .calibration import Calibration
 from .calibration_file import load_calibration
+from .calibration_zero import StreamZero, check_stream_zero
 from .pipeline import FilterSpec, FramePipeline, ProtocolSpec
 from .protocols import Protocol, make_protocol
 
@@ -89,6 +92,7 @@ class StreamInput:
         times_s: Frame times [s], shape (F,), strictly increasing.
         angles_rad: Joint angles [rad], shape (F, n), calibration order.
         unused_joints: Animation joints without calibration (not sent).
+        zero: The angle zero played against (``digest`` None: not recorded).
     """
 
     calibration: Calibration
@@ -96,6 +100,7 @@ class StreamInput:
     times_s: FloatArray
     angles_rad: FloatArray
     unused_joints: tuple[str, ...]
+    zero: StreamZero = StreamZero(None)
 
     @property
     def n_frames(self) -> int:
@@ -113,6 +118,9 @@ def load_stream(
     calibration: Calibration | str | os.PathLike[str],
     protocol: str = "ascii",
     filter_params: FilterSpec = DEFAULT_PRESET,
+    *,
+    rig: Rig | None = None,
+    rig_source: str = "",
 ) -> StreamInput:
     """Load a calibration (unless given one) and an animation, and pick the robot's joints.
 
@@ -121,8 +129,12 @@ def load_stream(
         calibration: A Calibration or the path of its TOML file.
         protocol: The wire protocol's name (checked against the calibration).
         filter_params: Checked now when it is a preset name (an unknown name lists the presets).
+        rig: A rig to check the animation's recorded zero and the calibration's ``rig_zero``
+            against (``check_stream_zero``), or None; ``rig_source`` names it in messages.
     Raises:
-        CalibrationError, ProtocolError, FilterError, FileFormatError: in that order of checking.
+        CalibrationError, ProtocolError, FilterError, FileFormatError: in that order of
+        checking; then a zero that differs (``check_stream_zero``: CalibrationError or
+        FileFormatError, one line naming the joint and the shift where known).
     """
     cal = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
     cal.check_protocol(protocol)  # e.g. no Maestro pulse below 64 µs (a target of 0 = no pulses)
@@ -132,7 +144,8 @@ def load_stream(
     names, times, angles = load_animation(animation)
     angles = cal.reorder(names, angles)
     unused = tuple(n for n in names if n not in cal.joint_names)
-    return StreamInput(cal, proto, times, angles, unused)
+    zero = check_stream_zero(animation, cal, rig, rig_source=rig_source)  # never a shifted zero to a servo
+    return StreamInput(cal, proto, times, angles, unused, zero)
 
 
 def _check(times_s: ArrayLike, angles_rad: ArrayLike, n: int) -> tuple[FloatArray, FloatArray]:
