@@ -16,7 +16,7 @@ at 0 (as the paper's sweep, §4.0.3) × uniform unit quaternions; random rigs �
 inside the limits; plus the regression rig of issue 12 (group ``issue``). The error is
 the solver's default: w_o = 1, w_p = 0.2, α = 1.2, SymmetricEndpoint on.
 
-    .venv/bin/python benchmarks/oracle_gap.py                        # 20 per preset, 60 rigs, 2 processes
+    .venv/bin/python benchmarks/oracle_gap.py                        # 12 per preset, 24 rigs, 2 processes (≈ 5–8 min)
     .venv/bin/python benchmarks/oracle_gap.py --samples 120 --rigs 500 --jobs 2
     .venv/bin/python benchmarks/oracle_gap.py --presets C --samples 120 --rigs 0 --refined
 """
@@ -144,6 +144,10 @@ def report(group: str, rows: list[dict[str, Any]], modes: list[str], seconds: fl
             f"(gap {gap[w]:.4f}, {rows[w]['n']} joints)"
         )
         print("    classic better by > 0.01: " + ", ".join(f"{c} {k}" for c, k in beats.items()))
+        far = [rows[i]["from"] for i in np.nonzero(gap > WITHIN)[0]]
+        if far:
+            counts = {k: far.count(k) for k in sorted(set(far))}
+            print(f"    where the best came from on the {len(far)} samples beyond {WITHIN}: {counts}")
         ok = within >= 97.0 and gap.mean() <= 0.002 and max(beats.values(), default=0) == 0
         verdicts.append(ok)
         print(
@@ -156,8 +160,8 @@ def report(group: str, rows: list[dict[str, Any]], modes: list[str], seconds: fl
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--presets", default="A,B,C,D,E,F,G", help="comma-separated preset names ('' for none)")
-    ap.add_argument("--samples", type=int, default=20, help="uniform samples per preset (default 20)")
-    ap.add_argument("--rigs", type=int, default=60, help="random-rig samples, one rig each (default 60)")
+    ap.add_argument("--samples", type=int, default=12, help="uniform samples per preset (default 12)")
+    ap.add_argument("--rigs", type=int, default=24, help="random-rig samples, one rig each (default 24)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2), one numba thread each")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--random-starts", type=int, default=8, help="random starts of the oracle (>= 8)")

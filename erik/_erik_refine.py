@@ -421,19 +421,19 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
         s.th[:] = s.best[:]
         fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
         _refine_keep(chain, prm, tau, s, has_prev)
-    if not prm.rescue or s.state[0] <= prm.threshold:
+    if not prm.rescue or s.state[0] <= prm.rescue_level:
         return
     tdir = qrot(tau, aim_of(chain))
     # seeds: the half-turn alternative of every twister of the best solution
     for k in range(n):
-        if s.state[0] <= prm.threshold:
+        if s.state[0] <= prm.rescue_level:
             return
         if chain.jf[k, 0] == 1:
             half_turn(chain, s, k)
             fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
             ccd_attempt(chain, prm, tau, tdir, s)
             _refine_keep(chain, prm, tau, s, has_prev)
-    if s.state[0] <= prm.threshold:
+    if s.state[0] <= prm.rescue_level:
         return
     # last seed: the posture clamped into the limits, then the CCD attempt (after the
     # half-turns, which on C make it redundant: docs/erik-algorithm.md)

@@ -45,8 +45,13 @@ class Hyperparameters:
             paper's algorithm exactly (today's results bit for bit): no refinement and
             no rescue.
         rescue: Beyond the paper, only with ``posture_refinement``: when the pipeline
-            ends above the threshold, more seeds (the clamped posture, the twisters'
+            ends above ``rescue_fraction × threshold``, more seeds (the clamped posture, the twisters'
             half-turn alternatives), each refined, and the best is kept.
+        rescue_fraction: the rescue runs when the refined error is above
+            ``rescue_fraction × threshold``; 0.5 (docs/erik-algorithm.md, "Posture
+            refinement and rescue": on uniform C samples mean combined 0.01848 at 1.0,
+            0.01777 at 0.5, for about 1.5 × the kernel time; 1.0 rescues only above the
+            threshold).
         continuity_tolerance: Beyond the paper, only with ``posture_refinement`` and a
             ``previous`` solution (docs/erik-algorithm.md, "Continuity"): candidates
             whose combined error is within this of the best count as tied, and of the
@@ -70,6 +75,7 @@ class Hyperparameters:
     posture_refinement: bool = True
     rescue: bool = True
     continuity_tolerance: float = 1e-3
+    rescue_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         for f in _FLOATS:
@@ -129,6 +135,7 @@ class Hyperparameters:
             self.posture_refinement,
             self.posture_refinement and self.rescue,
             self.continuity_tolerance,
+            self.rescue_fraction * self.threshold,
         )
 
 
@@ -141,6 +148,7 @@ _FLOATS = (
     "disturbance",
     "lalut_step",
     "continuity_tolerance",
+    "rescue_fraction",
 )
 _INTS = ("max_iterations", "max_ccd_iterations", "seed")
 _BOOLS = (
@@ -157,7 +165,8 @@ class KernelParams(NamedTuple):
     """``Hyperparameters`` as the compiled kernels read them (a numba-typed named tuple).
 
     Field names follow the hyperparameters; ``rescue`` is already ANDed with
-    ``refine`` (the rescue refines each of its seeds); ``tie`` is ``continuity_tolerance``.
+    ``refine`` (the rescue refines each of its seeds); ``tie`` is ``continuity_tolerance``,
+    ``rescue_level`` is ``rescue_fraction × threshold``.
     """
 
     w_orientation: float
@@ -176,3 +185,4 @@ class KernelParams(NamedTuple):
     refine: bool
     rescue: bool
     tie: float
+    rescue_level: float
