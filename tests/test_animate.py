@@ -38,7 +38,10 @@ def take(tmp_path_factory):
 def test_csv_rate_and_columns(take):
     _, out_csv = take
     sk = usd.read_skeleton(KEYS)
-    header = out_csv.read_text().splitlines()[0]
+    lines = out_csv.read_text().splitlines()
+    # issue 13 item 6: the zero the angles are measured from comes first, as comment lines
+    assert lines[0].startswith("# erik-zero: rule=rest joints=6 ") and lines[0].endswith(" rig=lamp6")
+    header = next(ln for ln in lines if not ln.startswith("#"))
     assert header == ",".join(["time_s"] + sk.names)
     names, times, angles = read_robot_csv(out_csv)
     assert names == tuple(sk.names)
@@ -124,7 +127,8 @@ def test_csv_targets_with_times_work(tmp_path):
     t.write_text("time_s,yaw_deg,pitch_deg,roll_deg\n0,0,80,0\n1,30,80,0\n2,-30,90,0\n")
     assert run("animate", KEYS, "-t", t, "-o", tmp_path / "a.usda", "--csv", tmp_path / "a.csv", "--degrees", "-q") == 0
     names, times, _ = read_robot_csv(tmp_path / "a.csv")
-    assert (tmp_path / "a.csv").read_text().splitlines()[0].split(",")[1].endswith("_deg")
+    header = next(ln for ln in (tmp_path / "a.csv").read_text().splitlines() if not ln.startswith("#"))
+    assert header.split(",")[1].endswith("_deg")  # (after the '# erik-zero' lines, issue 13 item 6)
     assert times[-1] == pytest.approx(8.0)  # keyframes span 8 s, the track is held after 2 s
     assert len(read_targets(t)) == 3
 

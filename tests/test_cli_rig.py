@@ -268,14 +268,18 @@ def test_urdf_warp_robot_csv_plays_in_stream_dry_run(tmp_path, capsys):
         "postures.csv (tilted_arm, 5 joints): 2 postures × 3 targets = 6 solves; symmetric end-point off"
         in captured.err
     )
-    with open(robot) as fh:
-        header = next(csv.reader(fh))
-    assert header == ["time_s", *URDF_JOINTS]
-    rows = np.loadtxt(robot, delimiter=",", skiprows=1)
-    assert rows.shape == (6, 6)
-    np.testing.assert_allclose(rows[:, 0], np.arange(6) / 24.0, atol=1e-6)
-    for k, row in enumerate(rows):
-        got = _urdf_fk(URDF, "tool", dict(zip(URDF_JOINTS, row[1:], strict=True)))[:3, :3]
+    lines = robot.read_text().splitlines()
+    assert lines[0].startswith("# erik-zero: rule=urdf joints=5 ")  # the zero the angles refer to (item 6)
+    assert next(ln for ln in lines if not ln.startswith("#")) == ",".join(["time_s", *URDF_JOINTS])
+    from erik.io.rig_loader import load_rig
+    from erik.io.robot_csv import check_robot_csv_zero, read_robot_csv
+
+    check_robot_csv_zero(robot, load_rig(URDF).rig)
+    names, times, angles = read_robot_csv(robot)
+    assert names == URDF_JOINTS and angles.shape == (6, 5)
+    np.testing.assert_allclose(times, np.arange(6) / 24.0, atol=1e-6)
+    for k, row in enumerate(angles):
+        got = _urdf_fk(URDF, "tool", dict(zip(URDF_JOINTS, row, strict=True)))[:3, :3]
         assert _rot_deg(got, tips[k % 3]) < 0.5, k
     assert run("stream", robot, "--calibration", _calibration(tmp_path / "cal.toml"), "--dry-run", "--rate", "10") == 0
     assert "robot 'tilted-arm' (5 joints)" in capsys.readouterr().out
@@ -289,8 +293,10 @@ def test_animate_robot_csv_keyframes_with_a_urdf(tmp_path, capsys):
     track.write_text(f"time_s,w,x,y,z\n0.0,{q[0]},{q[1]},{q[2]},{q[3]}\n0.5,{q[0]},{q[1]},{q[2]},{q[3]}\n")
     out = tmp_path / "take.csv"
     assert run("animate", keys, "--skeleton", URDF, "-t", track, "--csv", out, "--filter", "none", "-q") == 0
-    rows = np.loadtxt(out, delimiter=",", skiprows=1)
-    got = _urdf_fk(URDF, "tool", dict(zip(URDF_JOINTS, rows[-1, 1:], strict=True)))[:3, :3]
+    from erik.io.robot_csv import read_robot_csv
+
+    _, _, angles = read_robot_csv(out)
+    got = _urdf_fk(URDF, "tool", dict(zip(URDF_JOINTS, angles[-1], strict=True)))[:3, :3]
     assert _rot_deg(got, _mat(q)) < 0.5
     bad = tmp_path / "bad.csv"
     bad.write_text("time_s,pan,lift,elbow,roll\n0.0,0,0,0,0\n")

@@ -26,6 +26,7 @@ from ..io.rig_loader import load_library, read_targets_for, solver_targets
 from ..io.targets import TargetSet
 from ..motion_filter import DEFAULT_PRESET, FilterParams, MotionFilter, get_preset
 from ..motion_filter import DEFAULT_RATE_HZ as DEFAULT_RATE_HZ
+from ..rig_model import Rig
 from ..skeleton import Skeleton
 from ..solver import Solver
 from .warp import Progress, solver_for
@@ -288,12 +289,14 @@ def write_outputs(
     degrees: bool = False,
     rig: Any = None,
     tip_targets: ArrayLike | None = None,
+    zero_rig: Rig | None = None,
 ) -> None:
     """USD animation (time code = time · rate) and the robot CSV, those asked for; all or none.
 
     ``rig`` (``JointAnimation.rig`` of the keyframes) writes onto their joints and rest
     transforms. ``erik:target`` holds ``tip_targets`` (the tip's target orientation in the
-    skeleton's space, (F, 4); default the solver's targets).
+    skeleton's space, (F, 4); default the solver's targets). The robot CSV records the zero
+    of ``zero_rig`` (docs/urdf.md, "Robot CSV: the zero it was written against").
     """
     from ..io.robot_csv import write_robot_csv
 
@@ -325,7 +328,7 @@ def write_outputs(
             )
         if out_csv is not None:
             tmp_csv = stack.enter_context(atomic_path(out_csv))
-            write_robot_csv(tmp_csv, run.times_s, run.filtered_rad, skeleton.names, degrees=degrees)
+            write_robot_csv(tmp_csv, run.times_s, run.filtered_rad, skeleton.names, degrees=degrees, rig=zero_rig)
 
 
 def run_animate(
@@ -404,6 +407,7 @@ def run_animate(
         degrees=degrees,
         rig=keys.usd_rig_for_output() if out is not None else None,
         tip_targets=rig.tip_orientation(run.targets_wxyz),
+        zero_rig=rig,
     )
     F = len(run)
     hp = solver.hyperparameters

@@ -1,21 +1,33 @@
-"""The outputs of a job: checks on their paths before any work starts, and what a signal left.
+"""The outputs of a job: checks on their paths before any work starts, the warp's writers, and what a signal left.
 
 ``erik warp`` and ``erik animate`` (and any caller of ``erik.jobs``) check their output
 paths with ``check_usd_and_csv_outputs`` before solving, and run the job inside
 ``interruptible`` so that SIGTERM / SIGHUP remove the temporary files and say which
-outputs, if any, were already in place.
+outputs, if any, were already in place. ``write_warp_outputs`` writes ``erik warp``'s
+USD, CSV and robot CSV together (docs/warp.md).
 """
 
 from __future__ import annotations
 
 import os
 import pathlib
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import ExitStack, contextmanager
+from typing import Any
 
-from .._atomic import Terminated, terminate_as_interrupt
+import numpy as np
+
+from .._atomic import Terminated, atomic_path, terminate_as_interrupt
+from .._types import AnyArray, ArrayLike, IntArray
 from ..errors import ErikError
 from ..io.formats import CSV_SUFFIXES, USD_WRITE_SUFFIXES
+from ..io.robot_csv import write_robot_csv
+from ..io.warp_csv import HasBatchResult, write_warp_csv
+from ..rig_model import Rig
+from ..skeleton import Skeleton
+
+#: timeCodesPerSecond of ``erik warp``'s USD output (and its robot CSV's frame rate) when not given.
+DEFAULT_FPS = 24.0
 
 
 def check_output(
@@ -100,3 +112,109 @@ def interruptible(*outputs: pathlib.Path | None) -> Iterator[None]:
         written = tuple(p for p, s in zip(paths, before, strict=True) if _stamp(p) != s)
         exc.note = f"wrote {wrote(written)} before it arrived" if written else "no output written"
         raise
+
+
+def frame_order(n_postures: int, n_targets: int) -> tuple[IntArray, IntArray]:
+    """(posture index, target index) of each output frame: posture-major, shape (P·T,) each."""
+    pi, ti = np.meshgrid(np.arange(n_postures), np.arange(n_targets), indexing="ij")
+    return pi.reshape(-1), ti.reshape(-1)
+
+
+def _literal_frame_data(b: Any) -> dict[str, AnyArray]:
+    """``erik:literalOrientationError`` / ``erik:halfTurnUsed`` per frame, when ``b`` carries them."""
+    out: dict[str, AnyArray] = {}
+    for attr, name in (
+        ("literal_orientation_error", "erik:literalOrientationError"),
+        ("half_turn_used", "erik:halfTurnUsed"),
+    ):
+        v = getattr(b, attr, None)
+        if v is not None:
+            out[name] = np.asarray(v).reshape(-1)
+    return out
+
+
+def write_warp_usd(
+    path: str | pathlib.Path,
+    skeleton: Skeleton,
+    posture_names: Sequence[str],
+    target_names: Sequence[str],
+    targets_wxyz: ArrayLike,
+    run: HasBatchResult,
+    fps: float = DEFAULT_FPS,
+    rig: Any = None,
+) -> pathlib.Path:
+    """USD output: one time code per (posture, target), 1 … P·T, posture-major.
+
+    Every frame carries time-sampled ``erik:postureName``, ``erik:targetName``,
+    ``erik:target`` (quatd), ``erik:error``, ``erik:orientationError``,
+    ``erik:postureError`` and ``erik:converged`` on the Animation prim (``erik:target``:
+    the tip's target orientation in the skeleton's space, docs/own-rig.md), and
+    ``erik:sampleNames`` reads ``"<posture>|<target>"``. ``rig`` (``JointAnimation.rig``
+    of the library) writes onto the library's own joints and rest transforms.
+    """
+    from ..io.usd import write_joint_animation
+
+    b = run.result
+    nP, nT = b.error.shape
+    pi, ti = frame_order(nP, nT)
+    pn = [str(posture_names[i]) for i in pi]
+    tn = [str(target_names[j]) for j in ti]
+    return write_joint_animation(
+        path,
+        skeleton,
+        b.angles.reshape(nP * nT, -1),
+        names=[f"{a}|{c}" for a, c in zip(pn, tn, strict=False)],
+        time_codes_per_second=fps,
+        frame_data={
+            "erik:postureName": pn,
+            "erik:targetName": tn,
+            "erik:target": np.asarray(targets_wxyz, dtype=np.float64)[ti],
+            "erik:error": b.error.reshape(-1),
+            "erik:orientationError": b.orientation_error.reshape(-1),
+            "erik:postureError": b.posture_error.reshape(-1),
+            "erik:converged": b.converged.reshape(-1),
+            **_literal_frame_data(b),
+        },
+        stage_data={
+            "erik:kind": "warpResult",
+            "erik:postureNames": [str(s) for s in posture_names],
+            "erik:targetNames": [str(s) for s in target_names],
+        },
+        doc=f"erik warp of {nP} postures × {nT} targets on {skeleton.name!r}: one time code per pair (docs/warp.md)",
+        rig=rig,
+    )
+
+
+def write_warp_outputs(
+    out_usd: str | pathlib.Path | None,
+    out_csv: str | pathlib.Path | None,
+    skeleton: Skeleton,
+    posture_names: Sequence[str],
+    target_names: Sequence[str],
+    targets_wxyz: ArrayLike,
+    run: HasBatchResult,
+    degrees: bool = False,
+    fps: float = DEFAULT_FPS,
+    rig: Any = None,
+    robot_csv: str | pathlib.Path | None = None,
+    zero_rig: Rig | None = None,
+) -> None:
+    """Write the USD, CSV and robot CSV outputs asked for; all appear together or none does.
+
+    The robot CSV (docs/robot.md; ``erik stream`` plays it) holds one row per frame of the
+    USD output, ``time_s`` = (frame − 1) / ``fps``, one column per joint of the chain, and
+    records the zero of ``zero_rig`` (docs/urdf.md, "Robot CSV: the zero it was written against").
+    """
+    with ExitStack() as stack:
+        if out_usd is not None:
+            tmp_usd = stack.enter_context(atomic_path(out_usd))
+            write_warp_usd(tmp_usd, skeleton, posture_names, target_names, targets_wxyz, run, fps, rig)
+        if out_csv is not None:
+            tmp_csv = stack.enter_context(atomic_path(out_csv))
+            write_warp_csv(tmp_csv, skeleton, posture_names, target_names, run, degrees)
+        if robot_csv is not None:
+            tmp_robot = stack.enter_context(atomic_path(robot_csv))
+            angles = run.result.angles.reshape(-1, skeleton.n_joints)
+            write_robot_csv(
+                tmp_robot, np.arange(len(angles)) / fps, angles, skeleton.names, degrees=degrees, rig=zero_rig
+            )

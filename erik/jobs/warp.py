@@ -10,31 +10,30 @@ from __future__ import annotations
 import pathlib
 import time
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import AbstractContextManager, ExitStack, nullcontext
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_path, clean_output_folders
+from .._atomic import clean_output_folders
 from .._jit import set_num_threads
-from .._types import AnyArray, ArrayLike, FloatArray, IntArray
+from .._types import AnyArray, ArrayLike, FloatArray
 from ..errors import ErikError
 from ..hyperparameters import Hyperparameters
 from ..io.rig_loader import load_library, read_targets_for, resolve_symmetric_endpoint, solver_targets
-from ..io.robot_csv import write_robot_csv
 from ..io.warp_csv import write_warp_csv as write_warp_csv
 from ..result import BatchResult
 from ..rig_model import Rig
-from ..skeleton import Skeleton
 from ..solver import Solver
+from .outputs import DEFAULT_FPS as DEFAULT_FPS
+from .outputs import frame_order as frame_order
+from .outputs import write_warp_outputs as write_outputs
+from .outputs import write_warp_usd as write_warp_usd
 
 #: Solves per ``solve_batch`` call: large enough to keep every thread busy, small
 #: enough for a progress bar that moves.
 CHUNK = 2048
 
-#: timeCodesPerSecond of the USD output when not given.
-DEFAULT_FPS = 24.0
 
 #: ``progress(n_done_since_last_call)``.
 Progress = Callable[[int], None]
@@ -202,21 +201,25 @@ def warp(
         raise ErikError(f"warp needs at least one posture, shape (P, n); got {P.shape}")
     if Tq.ndim != 2 or len(Tq) == 0:
         raise ErikError(f"warp needs at least one target, shape (T, 4); got {Tq.shape}")
-    solver.solve_batch(P[:1], Tq[:1])  # load / compile the kernels outside the timing
+    first = solver.solve_batch(P[:1], Tq[:1])  # load / compile the kernels outside the timing
     nP, nT, n = len(P), len(Tq), solver.skeleton.n_joints
-    out: dict[str, AnyArray] = {
-        k: np.empty((nP, nT) + s, dtype=d)
-        for k, s, d in (
-            ("angles", (n,), np.float64),
-            ("error", (), np.float64),
-            ("orientation_error", (), np.float64),
-            ("posture_error", (), np.float64),
-            ("iterations", (), np.int64),
-            ("converged", (), np.bool_),
-            ("status", (), np.int8),
-            ("seconds", (), np.float64),
-        )
-    }
+    fields = [
+        ("angles", (n,), np.float64),
+        ("error", (), np.float64),
+        ("orientation_error", (), np.float64),
+        ("posture_error", (), np.float64),
+        ("iterations", (), np.int64),
+        ("converged", (), np.bool_),
+        ("status", (), np.int8),
+        ("seconds", (), np.float64),
+    ]
+    # the literal error and the half-turn flag (issue 14), when the solver reports them
+    fields += [
+        (k, (), d)
+        for k, d in (("literal_orientation_error", np.float64), ("half_turn_used", np.bool_))
+        if getattr(first, k, None) is not None
+    ]
+    out: dict[str, AnyArray] = {k: np.empty((nP, nT) + s, dtype=d) for k, s, d in fields}
     t0 = time.perf_counter()
     for ps, ts in _blocks(nP, nT, chunk):
         b = solver.solve_batch(P[ps], Tq[ts])
@@ -226,94 +229,6 @@ def warp(
             progress(len(b))
     wall = time.perf_counter() - t0
     return WarpRun(BatchResult(**out), wall, Solver.threads())
-
-
-def frame_order(n_postures: int, n_targets: int) -> tuple[IntArray, IntArray]:
-    """(posture index, target index) of each output frame: posture-major, shape (P·T,) each."""
-    pi, ti = np.meshgrid(np.arange(n_postures), np.arange(n_targets), indexing="ij")
-    return pi.reshape(-1), ti.reshape(-1)
-
-
-def write_warp_usd(
-    path: str | pathlib.Path,
-    skeleton: Skeleton,
-    posture_names: Sequence[str],
-    target_names: Sequence[str],
-    targets_wxyz: ArrayLike,
-    run: WarpRun,
-    fps: float = DEFAULT_FPS,
-    rig: Any = None,
-) -> pathlib.Path:
-    """USD output: one time code per (posture, target), 1 … P·T, posture-major.
-
-    Every frame carries time-sampled ``erik:postureName``, ``erik:targetName``,
-    ``erik:target`` (quatd), ``erik:error``, ``erik:orientationError``,
-    ``erik:postureError`` and ``erik:converged`` on the Animation prim (``erik:target``:
-    the tip's target orientation in the skeleton's space, docs/own-rig.md), and
-    ``erik:sampleNames`` reads ``"<posture>|<target>"``. ``rig`` (``JointAnimation.rig``
-    of the library) writes onto the library's own joints and rest transforms.
-    """
-    from ..io.usd import write_joint_animation
-
-    b = run.result
-    nP, nT = b.error.shape
-    pi, ti = frame_order(nP, nT)
-    pn = [str(posture_names[i]) for i in pi]
-    tn = [str(target_names[j]) for j in ti]
-    return write_joint_animation(
-        path,
-        skeleton,
-        b.angles.reshape(nP * nT, -1),
-        names=[f"{a}|{c}" for a, c in zip(pn, tn, strict=False)],
-        time_codes_per_second=fps,
-        frame_data={
-            "erik:postureName": pn,
-            "erik:targetName": tn,
-            "erik:target": np.asarray(targets_wxyz, dtype=np.float64)[ti],
-            "erik:error": b.error.reshape(-1),
-            "erik:orientationError": b.orientation_error.reshape(-1),
-            "erik:postureError": b.posture_error.reshape(-1),
-            "erik:converged": b.converged.reshape(-1),
-        },
-        stage_data={
-            "erik:kind": "warpResult",
-            "erik:postureNames": [str(s) for s in posture_names],
-            "erik:targetNames": [str(s) for s in target_names],
-        },
-        doc=f"erik warp of {nP} postures × {nT} targets on {skeleton.name!r}: one time code per pair (docs/warp.md)",
-        rig=rig,
-    )
-
-
-def write_outputs(
-    out_usd: str | pathlib.Path | None,
-    out_csv: str | pathlib.Path | None,
-    skeleton: Skeleton,
-    posture_names: Sequence[str],
-    target_names: Sequence[str],
-    targets_wxyz: ArrayLike,
-    run: WarpRun,
-    degrees: bool = False,
-    fps: float = DEFAULT_FPS,
-    rig: Any = None,
-    robot_csv: str | pathlib.Path | None = None,
-) -> None:
-    """Write the USD, CSV and robot CSV outputs asked for; all appear together or none does.
-
-    The robot CSV (docs/robot.md; ``erik stream`` plays it) holds one row per frame of the
-    USD output, ``time_s`` = (frame − 1) / ``fps``, one column per joint of the chain.
-    """
-    with ExitStack() as stack:
-        if out_usd is not None:
-            tmp_usd = stack.enter_context(atomic_path(out_usd))
-            write_warp_usd(tmp_usd, skeleton, posture_names, target_names, targets_wxyz, run, fps, rig)
-        if out_csv is not None:
-            tmp_csv = stack.enter_context(atomic_path(out_csv))
-            write_warp_csv(tmp_csv, skeleton, posture_names, target_names, run, degrees)
-        if robot_csv is not None:
-            tmp_robot = stack.enter_context(atomic_path(robot_csv))
-            angles = run.result.angles.reshape(-1, skeleton.n_joints)
-            write_robot_csv(tmp_robot, np.arange(len(angles)) / fps, angles, skeleton.names, degrees=degrees)
 
 
 def solver_for(
@@ -408,6 +323,7 @@ def run_warp(
         fps=fps,
         rig=lib.usd_rig_for_output() if out is not None else None,
         robot_csv=robot_csv,
+        zero_rig=rig,
     )
     b = run.result
     return WarpSummary(
