@@ -402,3 +402,41 @@ def test_write_rig_file_of_a_urdf_rig_reads_back(tmp_path):
     np.testing.assert_allclose(back.upper, limited.upper, atol=1e-15)
     np.testing.assert_allclose(back.local_axes, rig.local_axes, atol=1e-15)
     assert back.zero_rule == "urdf" and back.symmetric_endpoint is None  # not declared: off (docs/own-rig.md)
+
+
+def test_evaluate_symmetric_flag_reaches_the_hyperparameters(tmp_path, capsys):
+    out = tmp_path / "ev"
+    args = ["evaluate", "-s", "C", "--posture-steps", "2", "--target-steps", "2", "--no-figures", "-j", "1"]
+    assert run(*args, "--no-symmetric-endpoint", "-o", out) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["hyperparameters"]["symmetric_endpoint"] is False
+    assert run(*args, "-o", tmp_path / "ev2") == 0  # no flag: the presets' declaration, on
+    assert json.loads((tmp_path / "ev2" / "manifest.json").read_text())["hyperparameters"]["symmetric_endpoint"] is True
+
+
+def test_demo_prints_the_first_run_notice_when_the_cache_is_cold(capsys, monkeypatch):
+    monkeypatch.setattr(_options, "kernels_cached", lambda cache_dir=None: False)
+    assert run("demo", "--posture-steps", "2", "--target-steps", "2", "--mode", "refined") == 0
+    assert capsys.readouterr().err.splitlines()[0] == "compiling solver kernels (first run only) …"
+
+
+def test_animate_a_blender_export_with_its_rig_file(blender_rig, tmp_path, capsys):
+    pytest.importorskip("pxr")
+    info = json.loads(BLENDER_INFO.read_text())
+    claw = [np.array(f[-1])[:3, :3] for f in info["world"]]
+    q = [_wxyz(m / np.linalg.norm(m, axis=0)) for m in claw]
+    track = tmp_path / "track.csv"
+    track.write_text(
+        "time_s,w,x,y,z\n" + "".join(f"{0.1 * i},{','.join(map(repr, map(float, v)))}\n" for i, v in enumerate(q))
+    )
+    out, out_csv = tmp_path / "take.usda", tmp_path / "take.csv"
+    args = ["animate", BLENDER_USD, "--rig", blender_rig, "-t", track, "--target-space", "world", "--rate", "10"]
+    assert run(*args, "-o", out, "--csv", out_csv, "-q") == 0
+    assert "symmetric end-point off; targets in world space" in capsys.readouterr().err
+    from erik.io.robot_csv import read_robot_csv
+
+    names, times, _ = read_robot_csv(out_csv)
+    assert names == tuple(info["arm"]) and len(times) >= 2
+    from pxr import Usd, UsdGeom
+
+    assert UsdGeom.GetStageUpAxis(Usd.Stage.Open(str(out))) == UsdGeom.Tokens.z  # written onto the user's rig

@@ -4,6 +4,8 @@
 - ``erik.jobs.animate``: ``erik animate``, keyframes along a target track, then the
   motion filter (docs/warp.md).
 - ``erik.jobs.demo``: ``erik demo``, a posture sweep × an orientation cloud.
+- ``erik.jobs.rig_init``: ``erik rig init``, a rig file template for a skeleton (docs/own-rig.md).
+- ``erik.jobs.outputs``: output checks and writers shared by warp and animate.
 
 Importing this package needs numpy only; the jobs import OpenUSD when they read or
 write USD. The solving steps alone are ``erik.jobs.warp.warp`` and
@@ -22,6 +24,8 @@ from .animate import run_animate as run_animate
 from .demo import DemoSummary as DemoSummary
 from .demo import Stats as Stats
 from .demo import run_demo as run_demo
+from .rig_init import RigInitSummary as RigInitSummary
+from .rig_init import run_rig_init as run_rig_init
 from .warp import DEFAULT_FPS as DEFAULT_FPS
 from .warp import Progress as Progress
 from .warp import WarpPlan as WarpPlan
@@ -40,6 +44,7 @@ __all__ = [
     "AnimateSummary",
     "DemoSummary",
     "Progress",
+    "RigInitSummary",
     "Stats",
     "WarpPlan",
     "WarpRun",
@@ -49,6 +54,7 @@ __all__ = [
     "interpolate_postures",
     "run_animate",
     "run_demo",
+    "run_rig_init",
     "select_postures",
     "use_threads",
 ]
