@@ -7,9 +7,19 @@ turned into an orientation here, by a fixed-point iteration on the direction:
 
 1. ``d`` = the unit direction from the tip (the Superpoint ρ_N of docs/conventions.md §1,
    the end of the end-point's segment; from FK of the reference pose at first) to P;
-2. the target τ = the orientation whose aim axis points along ``d`` (roll: below);
-3. solve (``Solver.solve``, warm-started from the last iterate), FK, new tip, new ``d``;
-4. stop when ``d`` turns by less than ``direction_tol`` (0.01°) between two iterations.
+2. the target τ = the orientation whose aim axis points along the command ``c`` (at first
+   ``d``; roll: below); solve it (``Solver.solve`` with the caller's ``previous``), FK;
+3. the new tip gives the new ``d``; ``c`` is turned by the rotation carrying the solved
+   aim onto ``d`` (a fixed-point step that also absorbs the solver's own orientation
+   residual), damped by λ — halved from the best iterate when the aim error grows,
+   doubled back when it shrinks;
+4. stop when the aim is within ``direction_tol`` (0.01°) of ``d``, or after
+   ``max_iterations`` solves;
+5. if the aim is still more than ``aim_tol`` off (the solutions jumped between families,
+   or the limits bind), polish the angles on the aim constraint alone (``_polish``: damped
+   least squares, the least change from its start, inside the limits) from the best
+   iterate and the reference pose, then from further starts; the aimed pose nearest the
+   reference wins.
 
 The result then says whether the aim axis really passes through P: ``aim_error_rad``
 is the angle between the end-point's aim axis (from FK of the solution) and the
@@ -63,6 +73,7 @@ DIRECTION_TOL = math.radians(0.01)
 AIM_TOL = math.radians(0.1)
 #: Direction iterations before giving up.
 MAX_ITERATIONS = 16
+HOLD_PASSES = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -309,11 +320,14 @@ def solve_look_at(
         # the iteration left the aim off (the solver's answer jumped between families, or the
         # limits bind): polish the angles on the aim constraint alone (``_polish``) from the
         # best iterate and the reference pose, then (if neither aims) from the first solve and
-        # the middle of the limits; of the polished poses that aim, the one nearest the
-        # reference (the previous frame, else the best iterate) wins
+        # the middle of the limits, then from the quarter points of the limits; of the polished
+        # poses that aim, the one nearest the reference (the previous frame, else the best
+        # iterate) wins
         near = ref if previous is not None else sol
         found: list[tuple[float, FloatArray, FloatArray, FloatArray]] = []
-        for group in ((sol, ref), (first, 0.5 * (ch.skeleton.lower + ch.skeleton.upper))):
+        lo, hi = ch.skeleton.lower, ch.skeleton.upper
+        spread = (lo + 0.25 * (hi - lo), lo + 0.75 * (hi - lo))
+        for group in ((sol, ref), (first, 0.5 * (lo + hi)), spread):
             found += [pol for pol in (_polish(ch, p, start, aim_tol * 0.1) for start in group) if pol is not None]
             if any(f[0] <= aim_tol for f in found):
                 break
@@ -341,15 +355,37 @@ def _aim_residual(ch: _Chain, p: FloatArray, th: FloatArray) -> tuple[FloatArray
     return aim - want, want, tip, inside
 
 
+def _aim_jacobian(ch: _Chain, p: FloatArray, th: FloatArray) -> FloatArray:
+    """∂(aim − wanted)/∂θ, shape (3, n), from one FK (docs/conventions.md §1).
+
+    Joint k turns everything below it about its world axis ``w_k = Ω_k RA_k`` through its
+    position ``ρ_k``: ``∂aim/∂θ_k = w_k × aim``, ``∂tip/∂θ_k = w_k × (tip − ρ_k)``, and the
+    wanted direction ``u = (p − tip)/|p − tip|`` moves by ``−(I − u uᵀ) ∂tip / |p − tip|``.
+    """
+    fk = forward_kinematics(ch.skeleton, th)
+    w = quat_rotate(fk.orientations, ch.skeleton.axes)  # (n, 3)
+    tip = fk.positions[-1]
+    aim = quat_rotate(fk.orientations[-1], ch.aim)
+    v = p - (tip + ch.origin)
+    dist = max(float(np.linalg.norm(v)), 1e-12)
+    u = v / dist
+    d_aim = np.cross(w, aim)  # (n, 3)
+    d_tip = np.cross(w, tip - fk.positions[:-1])  # (n, 3)
+    d_want = -(d_tip - np.outer(d_tip @ u, u)) / dist
+    out: FloatArray = (d_aim - d_want).T
+    return out
+
+
 def _polish(
     ch: _Chain, p: FloatArray, th0: FloatArray, tol: float, steps: int = 100
 ) -> tuple[float, FloatArray, FloatArray, FloatArray] | None:
     """Least-change angles that aim through ``p``: Levenberg–Marquardt on ``aim − (tip → p)``.
 
     Damped least squares (as erik.classic's DLS, docs/classic-solvers.md) on the 3-vector
-    residual, the Jacobian by forward differences, each step clamped into the limits and
-    kept only when it lowers the residual. Starts at ``th0`` (the solver's best iterate),
-    so the solver's posture is changed as little as the aim needs.
+    residual with the Jacobian of ``_aim_jacobian``; a joint on a limit whose step points
+    outward is held (its column dropped), each step clamped into the limits and kept only
+    when it lowers the residual. Starts at ``th0`` (the solver's best iterate or the
+    previous frame), so the pose is changed as little as the aim needs.
 
     Returns:
         ``(aim error [rad], angles (n,), wanted direction (3,), tip (3,))`` of the best
@@ -361,17 +397,18 @@ def _polish(
     res, want, tip, inside = _aim_residual(ch, p, th)
     cost = float(res @ res)
     lam = 1e-3
-    h = 1e-7
+    eye = np.eye(3)
     for _ in range(steps):
         if cost < (2.0 * math.sin(tol / 2.0)) ** 2:
             break
-        J = np.empty((3, len(th)))
-        for k in range(len(th)):
-            t2 = th.copy()
-            t2[k] += h if t2[k] + h <= hi[k] else -h
-            J[:, k] = (_aim_residual(ch, p, t2)[0] - res) / (t2[k] - th[k])
-        A = J @ J.T
-        step = -J.T @ np.linalg.solve(A + lam * np.trace(A) / 3.0 * np.eye(3) + 1e-15 * np.eye(3), res)
+        J = _aim_jacobian(ch, p, th)
+        for _pass in range(HOLD_PASSES):
+            A = J @ J.T
+            step = -J.T @ np.linalg.solve(A + (lam * np.trace(A) / 3.0 + 1e-15) * eye, res)
+            held = ((th <= lo) & (step < 0.0)) | ((th >= hi) & (step > 0.0))
+            if not held.any():
+                break
+            J = J * ~held  # hold the joints pressed against a limit and solve again
         t_new = np.clip(th + step, lo, hi)
         r2, w2, tip2, in2 = _aim_residual(ch, p, t_new)
         c2 = float(r2 @ r2)
