@@ -7,6 +7,7 @@ import warnings
 
 import click
 
+from erik.io.rig_file_write import AXIS_HOW
 from erik.jobs.rig_init import RIG_SUFFIX, RigInitSummary, run_rig_init
 
 from ._options import chain_options
@@ -28,8 +29,8 @@ def _report(s: RigInitSummary) -> list[str]:
     for nm, how in s.axes:
         by_how.setdefault(how or "the file", []).append(nm)
     for how, nms in by_how.items():
-        word = "guessed from the animation" if how == "animation" else f"from {how}"
-        lines.append(f"  axes {word}: {_names(tuple(nms))}")
+        word = "guessed from the animation (it turns each about that axis only)" if how == "animation" else None
+        lines.append(f"  axes {word or AXIS_HOW.get(how, 'from ' + how)}: {_names(tuple(nms))}")
     if s.blank:
         lines.append(f"  axes BLANK (fill them in before --rig accepts the file): {_names(s.blank)}")
     if s.unset_limits:

@@ -106,7 +106,7 @@ def test_rig_init_urdf_writes_the_axes_and_limits_of_the_file(tmp_path, capsys):
     assert run("rig", "init", URDF, "-o", out) == 0
     printed = capsys.readouterr().out
     assert printed.splitlines()[0].startswith(f"wrote {out}: 5 joints, pan → flex")
-    assert "axes from urdf: pan, lift, elbow, roll, flex" in printed and "BLANK" not in printed
+    assert "axes from the URDF joint's <axis>: pan, lift, elbow, roll, flex" in printed and "BLANK" not in printed
     data = tomllib.loads(out.read_text())
     assert data["zero_rule"] == "urdf" and data["root"] == "world" and data["tip"] == "tool"
     assert data["skeleton"] == pathlib.Path(os.path.relpath(URDF, tmp_path)).as_posix()
@@ -440,3 +440,36 @@ def test_animate_a_blender_export_with_its_rig_file(blender_rig, tmp_path, capsy
     from pxr import Usd, UsdGeom
 
     assert UsdGeom.GetStageUpAxis(Usd.Stage.Open(str(out))) == UsdGeom.Tokens.z  # written onto the user's rig
+
+
+def test_posture_csv_for_a_usd_skeleton_is_written_onto_that_rig(blender_rig, tmp_path, capsys):
+    pytest.importorskip("pxr")
+    from pxr import Usd, UsdGeom
+
+    info = json.loads(BLENDER_INFO.read_text())
+    lib = tmp_path / "poses.csv"
+    lib.write_text(
+        "name," + ",".join(f"{nm}_deg" for nm in info["arm"]) + "\n"
+        "a," + ",".join(str(v) for v in info["angles_deg"][0]) + "\n"
+    )
+    out = tmp_path / "o.usda"
+    assert run("warp", lib, "--skeleton", BLENDER_USD, "--rig", blender_rig, "-t", YAW, "-o", out, "-q") == 0
+    stage = Usd.Stage.Open(str(out))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    assert stage.GetPrimAtPath("/root/Carrier/Arm/ArmData")  # the user's prim paths
+
+
+def test_a_rig_file_on_erik_own_file_overrides_its_limits(tmp_path, capsys):
+    rig = tmp_path / "lamp.rig.toml"
+    assert run("rig", "init", LIB, "-o", rig) == 0
+    assert "axes from the file's erik:axes" in capsys.readouterr().out
+    text = rig.read_text()
+    data = tomllib.loads(text)
+    assert data["zero_rule"] == "rest" and data["symmetric_endpoint"] is True
+    first = next(iter(data["joints"]))
+    lo = data["joints"][first]["min_deg"]
+    rig.write_text(text.replace(f"min_deg = {lo!r}", "min_deg = -5.0", 1).replace("max_deg = ", "max_deg = 5.0 #", 1))
+    out = tmp_path / "o.csv"
+    assert run("warp", LIB, "--rig", rig, "-t", YAW, "--csv", out, "--posture", "curious", "-q") == 0
+    rows = list(csv.DictReader(open(out)))
+    assert all(abs(float(r[f"{first}_rad"])) <= math.radians(5.0) + 1e-9 for r in rows)

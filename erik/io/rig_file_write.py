@@ -31,7 +31,7 @@ PathLike = str | os.PathLike[str]
 _WORDS = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
 #: How a draft's axis was found (``RigDraft.axis_sources``), as the template's comment says it.
-_HOW = {
+AXIS_HOW = {
     "erik:axes": "from the file's erik:axes",
     "urdf": "from the URDF joint's <axis>",
     "animation": "guessed: the animation turns this joint about this axis only",
@@ -203,7 +203,7 @@ def write_rig_template(
     for k, nm in enumerate(draft.names):
         a = draft.local_axes[k]
         known = bool(np.all(np.isfinite(a)))
-        how = _HOW.get(draft.axis_sources[k], draft.axis_sources[k]) if known else ""
+        how = AXIS_HOW.get(draft.axis_sources[k], draft.axis_sources[k]) if known else ""
         lines += ["", f"[{'joints.' + toml_key(nm)}]"]
         if known:
             lines += [f"# axis: {how}", f"axis = {axis_text(a)}"]
