@@ -58,7 +58,7 @@ from .interface import IKSolver
 from .kinematics import forward_kinematics
 from .result import Result
 from .rig_model import Rig
-from .rotations import quat_from_axis_angle, quat_multiply, quat_normalize, quat_rotate
+from .rotations import qfrom_two_vectors, quat_from_axis_angle, quat_multiply, quat_normalize, quat_rotate
 from .skeleton import Skeleton
 
 LOOK_AT_AIMED = "aimed"
@@ -73,7 +73,6 @@ DIRECTION_TOL = math.radians(0.01)
 AIM_TOL = math.radians(0.1)
 #: Direction iterations before giving up.
 MAX_ITERATIONS = 16
-HOLD_PASSES = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,18 +147,6 @@ def _default_up_axis(aim: FloatArray) -> FloatArray:
     return out
 
 
-def _two_vectors(u: FloatArray, v: FloatArray) -> FloatArray:
-    """Shortest rotation (w, x, y, z) carrying unit ``u`` onto unit ``v`` (opposite: a half-turn)."""
-    c = float(np.dot(u, v))
-    if c < -1.0 + 1e-12:
-        perp = np.cross(u, [1.0, 0.0, 0.0])
-        if np.linalg.norm(perp) < 1e-6:
-            perp = np.cross(u, [0.0, 1.0, 0.0])
-        return quat_from_axis_angle(perp / np.linalg.norm(perp), math.pi)
-    w = np.cross(u, v)
-    return quat_normalize(np.array([1.0 + c, w[0], w[1], w[2]]))
-
-
 #: One iterate of ``solve_look_at``: (aim error, command, wanted direction, target, angles,
 #: Result, tip, inside the end segment, aim direction).
 _Iterate = tuple[float, FloatArray, FloatArray, FloatArray, FloatArray, Result, FloatArray, bool, FloatArray]
@@ -204,7 +191,8 @@ class _Chain:
     def target(self, ref_q: FloatArray, d: FloatArray, up: FloatArray | None) -> FloatArray:
         """The orientation that aims along ``d``: roll nearest ``ref_q``, or the up axis toward ``up``."""
         cur = quat_rotate(ref_q, self.aim)
-        q = quat_normalize(quat_multiply(_two_vectors(cur, d), ref_q))
+        shortest = qfrom_two_vectors((cur[0], cur[1], cur[2]), (d[0], d[1], d[2]))
+        q = quat_normalize(quat_multiply(shortest, ref_q))
         if up is None:
             return q
         want = up - float(np.dot(up, d)) * d
@@ -402,7 +390,7 @@ def _polish(
         if cost < (2.0 * math.sin(tol / 2.0)) ** 2:
             break
         J = _aim_jacobian(ch, p, th)
-        for _pass in range(HOLD_PASSES):
+        for _pass in range(2):  # the step, then once more with the held joints' columns dropped
             A = J @ J.T
             step = -J.T @ np.linalg.solve(A + (lam * np.trace(A) / 3.0 + 1e-15) * eye, res)
             held = ((th <= lo) & (step < 0.0)) | ((th >= hi) & (step > 0.0))
