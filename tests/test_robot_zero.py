@@ -460,3 +460,17 @@ def test_warp_robot_csv_zero_stream_round_trip(arm, capsys):
     capsys.readouterr()
     code, _, err = _stream(capsys, folder / "robot2.csv", "--calibration", cal)
     assert code == 2 and f"calibrated against zero {ZERO}" in _one_line(err)
+
+
+def test_calibration_for_another_robot_checked_against_a_rig(arm, capsys, repo):
+    folder, _, _ = arm
+    bundled = repo / "assets/robot/erik-c5.calibration.toml"
+    code, _, err = _stream(capsys, repo / "assets/robot/gaze_sweep.csv", "--calibration", bundled, "--skeleton",
+                           folder / "arm.urdf")  # fmt: skip
+    assert code == 2
+    assert _one_line(err) == (
+        f"erik: error: {bundled}: calibrated joint(s) 'j0_Y', 'j1_X', 'j2_X', 'j3_Z', 'j4_Y' are not joints of rig "
+        "'arm' (pan, lift): its zero cannot be recorded for them; check against the rig the calibration is for"
+    )
+    code, out, _ = _stream(capsys, repo / "assets/robot/gaze_sweep.csv", "--calibration", bundled, "--skeleton", "C")
+    assert code == 0 and "of rig 'C' (rule 'canonical')" in out.splitlines()[1]  # erik's own preset: its zero

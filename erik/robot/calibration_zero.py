@@ -151,10 +151,14 @@ def check_stream_zero(
     path = os.fspath(animation)
     cal_zero = calibration.rig_zero
     cal = calibration.source or "the calibration"
-    label = f"{rig.name!r}" + (f" ({rig_source})" if rig_source else "") if rig is not None else ""
+    label = ""
     rig_digest = None
     if rig is not None:
-        rig_digest = rig_zero_of(rig, calibration)
+        label = f"{rig.name!r}" + (f" ({rig_source})" if rig_source and rig_source != rig.name else "")
+        try:
+            rig_digest = rig_zero_of(rig, calibration)
+        except CalibrationError as exc:
+            raise CalibrationError(f"{cal}: {exc}; check against the rig the calibration is for") from None
         if cal_zero is not None and rig_digest != cal_zero:
             raise CalibrationError(
                 f"{cal}: [robot] {KEY}: the servos were calibrated against zero {cal_zero}, but rig {label} "
