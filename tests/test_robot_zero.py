@@ -474,3 +474,19 @@ def test_calibration_for_another_robot_checked_against_a_rig(arm, capsys, repo):
     )
     code, out, _ = _stream(capsys, repo / "assets/robot/gaze_sweep.csv", "--calibration", bundled, "--skeleton", "C")
     assert code == 0 and "of rig 'C' (rule 'canonical')" in out.splitlines()[1]  # erik's own preset: its zero
+
+
+def test_animate_take_records_the_zero_stream_checks(arm, capsys):
+    folder, rig, _ = arm
+    keys = folder / "keys.csv"
+    write_robot_csv(keys, [0.0, 0.5], np.radians([[0.0, 10.0], [20.0, -30.0]]), rig.names, degrees=True, rig=rig)
+    (folder / "track.csv").write_text("time_s,yaw_deg,pitch_deg,roll_deg\n0.0,10,0,0\n0.5,20,-10,0\n")
+    take = folder / "take.csv"
+    args = ["animate", keys, "--skeleton", folder / "arm.urdf", "-t", folder / "track.csv", "--csv", take, "-q"]
+    assert main(list(map(str, args))) == 0, capsys.readouterr()
+    assert read_robot_csv_zero(take).digest == ZERO
+    capsys.readouterr()
+    code, out, _ = _stream(capsys, take, "--calibration", _cal(folder / "cal.toml", ZERO))
+    assert code == 0 and out.splitlines()[1].endswith("'s rig_zero") and "matches" in out.splitlines()[1]
+    code, _, err = _stream(capsys, take, "--calibration", _cal(folder / "v2.toml", SHIFTED))
+    assert code == 2 and f"calibrated against zero {SHIFTED}" in _one_line(err)
