@@ -173,6 +173,27 @@ def look_at_figures(name: str, sk: erik.Skeleton, points: int, seed: int) -> Non
     )
 
 
+def look_at_track_figures(sk: erik.Skeleton) -> None:
+    """The bundled look-at track (assets/targets/look_at.usda: the figure of eight of
+    assets/build_assets.py, 8 s at 24 fps) through ``solve_sequence(look_at=…)``, against
+    the old root-direction reading, both judged from the tip with this file's FK."""
+    from erik.sequence import LookAtSpec
+
+    t = np.arange(0, 8 * 24 + 1) / 24.0
+    w = 2 * math.pi * t / 8.0
+    pts = np.stack([0.35 * np.sin(w), 0.35 + 0.15 * np.sin(2 * w), 0.6 + 0.1 * np.cos(w)], axis=1)
+    solver = erik.Solver(sk)
+    for label, spec in (("true look-at", LookAtSpec(sk)), ("from the root", LookAtSpec(sk, from_root=True))):
+        seq = solve_sequence(solver, pts, np.zeros(sk.n_joints), look_at=spec)
+        seen = np.array([angle_deg(fk(sk, a)[2], p - fk(sk, a)[1]) for a, p in zip(seq.angles, pts, strict=True)])
+        j = np.degrees(seq.jump_rad[1:])
+        print(
+            f"   lamp6  look_at.usda track ({len(pts)} frames), {label:>13}: seen from the tip max {seen.max():7.3f}° "
+            f"mean {seen.mean():7.3f}°; jump max {j.max():5.2f}° p99 {np.percentile(j, 99):5.2f}°",
+            flush=True,
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rigs", default="C,D,E,G,random", help="presets and/or 'random' (comma separated)")
@@ -194,7 +215,9 @@ def main() -> None:
     from erik.io.usd import read_skeleton
 
     print("true look-at: points at 0.3-5 x the chain's length from the root (aim through the point, seen from the tip)")
-    look_at_figures("lamp6", read_skeleton(REPO / "assets" / "skeletons" / "lamp6.usda"), args.points, 1)
+    lamp = read_skeleton(REPO / "assets" / "skeletons" / "lamp6.usda")
+    look_at_track_figures(lamp)
+    look_at_figures("lamp6", lamp, args.points, 1)
     for s in range(args.look_at_rigs):
         look_at_figures(f"random{s}", random_rig(np.random.default_rng(s)), args.points, 10 + s)
 

@@ -19,7 +19,8 @@ turned into an orientation here, by a fixed-point iteration on the direction:
    or the limits bind), polish the angles on the aim constraint alone (``_polish``: damped
    least squares, the least change from its start, inside the limits) from the best
    iterate and the reference pose, then from further starts; the aimed pose nearest the
-   reference wins.
+   best iterate wins (it carries the solver's posture preference), among those within
+   ``CONTINUITY`` (10°) of the previous frame when there are any.
 
 The result then says whether the aim axis really passes through P: ``aim_error_rad``
 is the angle between the end-point's aim axis (from FK of the solution) and the
@@ -73,6 +74,9 @@ DIRECTION_TOL = math.radians(0.01)
 AIM_TOL = math.radians(0.1)
 #: Direction iterations before giving up.
 MAX_ITERATIONS = 16
+#: A polished pose farther than this from the previous frame (max over the joints [rad],
+#: 10°) is taken only when no aimed pose lies nearer.
+CONTINUITY = math.radians(10.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -309,9 +313,9 @@ def solve_look_at(
         # limits bind): polish the angles on the aim constraint alone (``_polish``) from the
         # best iterate and the reference pose, then (if neither aims) from the first solve and
         # the middle of the limits, then from the quarter points of the limits; of the polished
-        # poses that aim, the one nearest the reference (the previous frame, else the best
-        # iterate) wins
-        near = ref if previous is not None else sol
+        # poses that aim, the one nearest the best iterate wins (it carries the solver's posture
+        # preference), among those within CONTINUITY of the previous frame when there are any
+        near = sol
         found: list[tuple[float, FloatArray, FloatArray, FloatArray]] = []
         lo, hi = ch.skeleton.lower, ch.skeleton.upper
         spread = (lo + 0.25 * (hi - lo), lo + 0.75 * (hi - lo))
@@ -320,6 +324,9 @@ def solve_look_at(
             if any(f[0] <= aim_tol for f in found):
                 break
         ok = [f for f in found if f[0] <= aim_tol]
+        if ok and previous is not None:  # keep within CONTINUITY of the previous frame when one aims so
+            close = [f for f in ok if float(np.abs(f[1] - ref).max()) <= CONTINUITY]
+            ok, near = (close, near) if close else (ok, ref)
         if found:
             pick = min(ok, key=lambda f: float(np.abs(f[1] - near).max())) if ok else min(found, key=lambda f: f[0])
             if inside or pick[0] < err:
