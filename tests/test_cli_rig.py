@@ -473,3 +473,20 @@ def test_a_rig_file_on_erik_own_file_overrides_its_limits(tmp_path, capsys):
     assert run("warp", LIB, "--rig", rig, "-t", YAW, "--csv", out, "--posture", "curious", "-q") == 0
     rows = list(csv.DictReader(open(out)))
     assert all(abs(float(r[f"{first}_rad"])) <= math.radians(5.0) + 1e-9 for r in rows)
+
+
+def test_usd_outputs_carry_the_literal_error_and_the_half_turn(tmp_path, capsys):
+    """Issue 14 item 3: with the symmetric end-point on (the lamp's declaration) the literal
+    error and whether the half-turn was used are written per frame, next to the scored error."""
+    pytest.importorskip("pxr")
+    from pxr import Usd
+
+    out = tmp_path / "w.usda"
+    assert run("warp", LIB, "-t", YAW, "-o", out, "--posture", "curious", "-q") == 0
+    stage = Usd.Stage.Open(str(out))
+    anim = next(p for p in stage.Traverse() if p.HasAttribute("erik:halfTurnUsed"))
+    for tc in range(1, 14):
+        lit = anim.GetAttribute("erik:literalOrientationError").Get(tc)
+        used = anim.GetAttribute("erik:halfTurnUsed").Get(tc)
+        scored = anim.GetAttribute("erik:orientationError").Get(tc)
+        assert lit >= scored - 1e-12 and (used or abs(lit - scored) < 1e-9)

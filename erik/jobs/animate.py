@@ -52,6 +52,9 @@ class AnimateRun:
         filter_seconds: Wall-clock time of the filter [s].
         rate_hz: Output rate.
         params: The filter parameters used (None: no filter).
+        literal_orientation_error, half_turn_used: Per frame, shape (F,): the orientation
+            error against the literal target and whether the symmetric end-point's half-turn
+            was used (``Result``'s fields, issue 14); None when the solver does not report them.
     """
 
     times_s: FloatArray
@@ -67,6 +70,8 @@ class AnimateRun:
     filter_seconds: float
     rate_hz: float
     params: FilterParams | None
+    literal_orientation_error: FloatArray | None = None
+    half_turn_used: BoolArray | None = None
 
     def __len__(self) -> int:
         return len(self.times_s)
@@ -235,7 +240,8 @@ def animate(
     tq = np.array([targets.at(t) for t in times])
     F, n = postures.shape
     solved = np.empty((F, n))
-    errs = np.empty((F, 3))
+    errs = np.empty((F, 4))
+    half = np.zeros(F, dtype=bool)
     conv = np.empty(F, dtype=bool)
     # load / compile the kernel outside the timing (both the cold and the warm-start path)
     solver.solve(tq[0], postures[0], previous=np.array(solver.solve(tq[0], postures[0]).angles))
@@ -246,7 +252,8 @@ def animate(
         # warm start: the previous frame's solution is scored first and kept if best
         r = solver.solve(tq[i], postures[i], previous=prev)
         solved[i] = r.angles
-        errs[i] = (r.error, r.orientation_error, r.posture_error)
+        errs[i] = (r.error, r.orientation_error, r.posture_error, getattr(r, "literal_orientation_error", math.nan))
+        half[i] = bool(getattr(r, "half_turn_used", False))
         conv[i] = r.converged
         prev = np.array(r.angles)  # a writable copy: a read-only array would make numba compile a second variant
         if progress is not None and (i + 1) % step == 0:
@@ -278,6 +285,8 @@ def animate(
         filter_s,
         float(rate_hz),
         params,
+        None if np.isnan(errs[:, 3]).all() else errs[:, 3].copy(),
+        None if np.isnan(errs[:, 3]).all() else half,
     )
 
 
@@ -318,6 +327,14 @@ def write_outputs(
                     "erik:orientationError": run.orientation_error,
                     "erik:postureError": run.posture_error,
                     "erik:converged": run.converged,
+                    **(
+                        {}
+                        if run.literal_orientation_error is None or run.half_turn_used is None
+                        else {
+                            "erik:literalOrientationError": run.literal_orientation_error,
+                            "erik:halfTurnUsed": run.half_turn_used,
+                        }
+                    ),
                 },
                 stage_data={
                     "erik:kind": "animation",
