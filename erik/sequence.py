@@ -22,6 +22,8 @@ Shapes: F frames, n joints. Angles [rad]; deviations in degrees (a report for pe
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from ._types import ArrayLike, FloatArray
@@ -57,8 +59,8 @@ class Stepper:
     """Solve a track one frame at a time (Live in Blender, a live target for the bridge).
 
     State: the previous frame's solution (the next solve's ``previous``), the frame
-    count, and the motion filter's state (position, velocity, acceleration) when a
-    filter is given. The filter starts at rest at the first frame's solution, like
+    count, the state before the last step (``rewind``), and the motion filter's state
+    (position, velocity, acceleration) when a filter is given. The filter starts at rest at the first frame's solution, like
     ``erik.motion_filter.filter_trajectory`` with its default ``initial_rad``; a joint
     with equal limits (fixed) is passed through unfiltered.
 
@@ -138,6 +140,19 @@ class Stepper:
         self._prev = None if previous is None else self._angles(previous, "previous")
         self._filter = None
         self._index = 0
+        self._undo: tuple[FloatArray | None, MotionFilter | None, int] | None = None
+
+    def rewind(self) -> None:
+        """Undo the last step (one level): Live re-solving the frame it shows after the user
+        moved the target replaces that frame instead of adding one (``rewind()`` then ``step``).
+
+        Raises:
+            SequenceError: nothing to rewind (no step since the stepper was made, reset or rewound).
+        """
+        if self._undo is None:
+            raise SequenceError("rewind: no step to undo (one level only, none since reset)")
+        self._prev, self._filter, self._index = self._undo
+        self._undo = None
 
     def _angles(self, a: ArrayLike, what: str) -> FloatArray:
         try:
@@ -207,6 +222,9 @@ class Stepper:
     def _advance(self, r: Result, t: FloatArray, p: FloatArray, la: object) -> FrameResult:
         """The one frame step after the solve: jump, warm start, filter, filtered errors."""
         i = self._index
+        # the state before this frame, for ``rewind`` (MotionFilter.step replaces its arrays,
+        # it never writes into them, so a shallow copy is a snapshot)
+        self._undo = (self._prev, None if self._filter is None else copy.copy(self._filter), i)
         # a writable float64 copy: the next frame's warm start (a read-only array would make
         # numba compile a second variant of the solver's entry point)
         sol = np.array(r.angles, dtype=np.float64)

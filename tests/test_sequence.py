@@ -263,3 +263,22 @@ def test_literal_orientation_error_and_half_turn_per_frame(solver):
         assert seq.literal_orientation_error[f] == pytest.approx(z, abs=1e-9)
         if not seq.half_turn_used[f]:
             assert seq.literal_orientation_error[f] == pytest.approx(seq.orientation_error[f], abs=1e-12)
+
+
+def test_rewind_replaces_the_last_frame_like_live_re_solving_it(solver):
+    tq = _track(12, 8)
+    other = _track(12, 9)
+    spec = FilterSpec("Fast Smooth", 50.0)
+    seq = solve_sequence(solver, tq, np.zeros(5), filter=spec)
+    st = Stepper(solver, spec)
+    for i in range(12):
+        st.step(other[i], np.zeros(5))  # the user drags the target somewhere else first ...
+        st.rewind()  # ... then back: the frame is replaced, not added
+        f = st.step(tq[i], np.zeros(5))
+        assert f.index == i and np.array_equal(f.output, seq.output[i]) and f.jump_rad == seq.jump_rad[i]
+    st.rewind()
+    with pytest.raises(SequenceError, match=r"rewind: no step to undo \(one level only"):
+        st.rewind()
+    st.reset()
+    with pytest.raises(SequenceError, match="rewind: no step to undo"):
+        st.rewind()
