@@ -60,9 +60,9 @@ class Stepper:
 
     State: the previous frame's solution (the next solve's ``previous``), the frame
     count, the state before the last step (``rewind``), and the motion filter's state
-    (position, velocity, acceleration) when a filter is given. The filter starts at rest at the first frame's solution, like
-    ``erik.motion_filter.filter_trajectory`` with its default ``initial_rad``; a joint
-    with equal limits (fixed) is passed through unfiltered.
+    (position, velocity, acceleration) when a filter is given. The filter starts at rest
+    at the first frame's solution, like ``erik.motion_filter.filter_trajectory`` with its
+    default ``initial_rad``; a joint with equal limits (fixed) is passed through unfiltered.
 
     Args:
         solver: Any ``erik.interface.IKSolver`` (``erik.Solver``, a classic solver).
