@@ -118,7 +118,14 @@ def counted_joints(skeleton: Skeleton) -> IntArray:
 
 
 def aim_axis(skeleton: Skeleton) -> FloatArray:
-    """The end-point's pointing axis in its own frame, shape (3,) (+Y for the presets)."""
+    """The end-point's pointing axis in its own frame, shape (3,) (+Y for the presets).
+
+    ``skeleton.aim`` when declared (a rig's aim, docs/own-rig.md), else the direction of
+    the last non-zero segment (docs/conventions.md §1).
+    """
+    if skeleton.aim is not None:
+        declared: FloatArray = np.array(skeleton.aim, dtype=np.float64)
+        return declared
     out: FloatArray = effective_segment_directions(skeleton.segments)[-1].copy()
     return out
 

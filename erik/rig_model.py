@@ -43,7 +43,7 @@ from .rotations import (
     twist_angle,
     vfrom_array,
 )
-from .skeleton import Joint, Skeleton
+from .skeleton import Joint, Skeleton, effective_segment_directions
 
 #: The zero rules a rig may be made with (docs/own-rig.md, "Angle zero"):
 #: "rest" — the source's rest transforms (USD ``restTransforms``), "bind" — the bind pose
@@ -239,7 +239,13 @@ class Rig:
                 joints.append(Joint(nm, axes[k], segs[k], float(self.lower[k]), float(self.upper[k])))
             except SkeletonError as exc:
                 raise SkeletonError(f"rig {self.name!r}: {exc}") from None
-        return Skeleton(tuple(joints), name=self.name)
+        # the declared aim in the solver's frame, M_{n-1}·aim; None where it is the end segment's
+        # own direction (the solver's default, docs/conventions.md §1), so such rigs solve bit for bit as before
+        assert self.aim_axis is not None
+        aim = quat_rotate(self.cumulative_rest[-1], self.aim_axis)
+        default = effective_segment_directions(segs)[-1]
+        declared = None if float(np.abs(aim - default).max()) < 1e-12 else aim
+        return Skeleton(tuple(joints), name=self.name, aim=declared)
 
     def solver_target(self, tip_orientation: ArrayLike) -> FloatArray:
         """The solver's target ``τ = τ_tip · M_{n-1}⁻¹`` of tip orientations in the skeleton's space, (..., 4)."""

@@ -114,10 +114,17 @@ class Skeleton:
 
     The array views (``axes``, ``segments``, ``lower``, ``upper``, ``is_twister``) are
     read-only float64 copies, ready for the kernels.
+
+    ``aim`` is the end-point's pointing axis in the end joint's frame (the solver's model),
+    shape (3,), normalised; None (the presets, erik's files) means the direction of the
+    last segment (docs/conventions.md §1). A rig whose aim is not along its end segment
+    (a URDF tool's +Z, docs/own-rig.md) declares it, so the symmetric end-point's half turn
+    (§3.9) and look-at turn about the declared axis.
     """
 
     joints: tuple[Joint, ...]
     name: str = "skeleton"
+    aim: FloatArray | None = None
     axes: FloatArray = field(init=False, repr=False)
     segments: FloatArray = field(init=False, repr=False)
     lower: FloatArray = field(init=False, repr=False)
@@ -136,6 +143,14 @@ class Skeleton:
         if dup:
             raise SkeletonError(f"skeleton {self.name!r}: duplicate joint names {dup}")
         object.__setattr__(self, "joints", joints)
+        if self.aim is not None:
+            aim = _frozen_vector(self.aim, "aim axis", joints[-1].name)
+            la = float(np.linalg.norm(aim))
+            if la < 1e-9:
+                raise SkeletonError(f"skeleton {self.name!r}: aim axis is zero")
+            aim = aim / la
+            aim.flags.writeable = False
+            object.__setattr__(self, "aim", aim)
 
         def ro(a: ArrayLike) -> FloatArray:
             a = np.ascontiguousarray(a, dtype=np.float64)
@@ -167,10 +182,13 @@ class Skeleton:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Skeleton):
             return NotImplemented
-        return self.name == other.name and self.joints == other.joints
+        same_aim = (self.aim is None and other.aim is None) or (
+            self.aim is not None and other.aim is not None and np.array_equal(self.aim, other.aim)
+        )
+        return self.name == other.name and self.joints == other.joints and same_aim
 
     def __hash__(self) -> int:
-        return hash((self.name, self.joints))
+        return hash((self.name, self.joints, None if self.aim is None else self.aim.tobytes()))
 
     def isclose(self, other: Skeleton, atol: float = 1e-9) -> bool:
         """Same length and every joint equal up to ``atol`` (``Joint.isclose``)."""
@@ -199,7 +217,7 @@ class Skeleton:
 
     def with_name(self, name: str) -> Skeleton:
         """The same joints under another name."""
-        return Skeleton(self.joints, name=name)
+        return Skeleton(self.joints, name=name, aim=self.aim)
 
 
 def refuse_non_real(value: object, what: str, error: type[Exception]) -> None:
