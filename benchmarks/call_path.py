@@ -8,8 +8,9 @@ paper's algorithm; ``refined``: the default hyperparameters):
 
 * ``per call``: wall time of one ``Solver.solve(target, posture)`` call from Python
   (validation, the compiled kernel, the Result) — median, mean and p99 [µs]; and the
-  same calls with ``previous=`` a tracking frame (the solution for the target turned
-  by 1° about a random axis, same posture), with the ratio of the medians;
+  same pairs once more, each solved without and with ``previous=`` a tracking frame
+  (the solution for the target turned by 1° about a random axis, same posture) one
+  right after the other (order alternating), with the ratio of the medians;
 * ``kernel``: time of one solve measured inside the compiled batch kernel
   (``BatchResult.seconds`` of ``solve_batch`` over a postures × targets grid) —
   median, mean and p99 [µs];
@@ -82,6 +83,32 @@ def per_call(solver: object, P: np.ndarray, T: np.ndarray, V: np.ndarray | None 
             solve(T[i], P[i], previous=v)
             out[i] = clock() - t0
     return out
+
+
+def with_and_without(solver: erik.Solver, P: np.ndarray, T: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Wall times [s] of ``solve(T[i], P[i])`` and ``solve(T[i], P[i], previous=V[i])``,
+    called one after the other on each pair (which goes first alternates), so that the
+    machine's load falls on both alike."""
+    solve = solver.solve
+    a, b = np.empty(len(P)), np.empty(len(P))
+    clock = time.perf_counter
+    for i in range(len(P)):
+        t, p, v = T[i], P[i], V[i]
+        if i % 2:
+            t0 = clock()
+            solve(t, p)
+            t1 = clock()
+            solve(t, p, previous=v)
+            t2 = clock()
+            a[i], b[i] = t1 - t0, t2 - t1
+        else:
+            t0 = clock()
+            solve(t, p, previous=v)
+            t1 = clock()
+            solve(t, p)
+            t2 = clock()
+            b[i], a[i] = t1 - t0, t2 - t1
+    return a, b
 
 
 def tracking_previous(solver: erik.Solver, P: np.ndarray, T: np.ndarray, seed: int) -> np.ndarray:
@@ -240,10 +267,10 @@ def main() -> None:
         b = solver.solve_batch(GP[:gp], GT[:gt])
         print(f"{mode:<8} per call ({args.calls} solves): {stats(t)}")
         V = tracking_previous(solver, P, T, args.seed + 2)
-        tv = per_call(solver, P, T, V)
+        t0_, tv = with_and_without(solver, P, T, V)
         print(
-            f"{mode:<8} per call with previous (the solution for the target turned by 1°): {stats(tv)}; "
-            f"median ratio to no previous {np.median(tv) / np.median(t):.3f}"
+            f"{mode:<8} per call, interleaved pair by pair: without previous {stats(t0_)}; with previous (the "
+            f"solution for the target turned by 1°) {stats(tv)}; ratio of medians {np.median(tv) / np.median(t0_):.3f}"
         )
         print(f"{mode:<8} kernel   ({b.error.size} solves): {stats(b.seconds)}")
         print(
