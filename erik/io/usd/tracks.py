@@ -26,7 +26,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 from ..._types import ArrayLike
 from ...errors import ErikError, FileFormatError, TargetError
 from ...rotations import Vec3, qmul, qnormalize, qrot
-from ..target_set import Y_AXIS, TargetSet, look_at_orientations
+from ..target_set import Y_AXIS, TargetSet
 from .stage import PathLike, export_stage, new_stage, open_stage, quat_from_gf, quat_to_gf
 
 MODES = ("orientation", "lookAt")
@@ -117,15 +117,13 @@ def read_targets_usd(
             )
     else:
         names = [f"{prim.GetName()}_{tc:g}" for tc in times]
-    if mode == "lookAt":
+    tcps = float(stage.GetTimeCodesPerSecond())
+    if mode == "lookAt":  # points stay points until the solve (docs/motion.md, true look-at)
         try:
-            wxyz = look_at_orientations(np.array(pts), aim=aim)
+            return TargetSet.from_points(tuple(names), np.array(pts), np.array(times) / tcps, str(p), aim=aim)
         except TargetError as exc:
             raise FileFormatError(p, where, str(exc)) from None
-    else:
-        wxyz = np.array(rots)
-    tcps = float(stage.GetTimeCodesPerSecond())
-    return TargetSet(tuple(names), wxyz, np.array(times) / tcps, str(p))
+    return TargetSet(tuple(names), np.array(rots), np.array(times) / tcps, str(p))
 
 
 def write_targets_usd(
