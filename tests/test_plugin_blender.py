@@ -438,6 +438,7 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
         tq = np.array(tuple(target.matrix_world.to_quaternion()))
         tip = tip_world_q()
         r = live.STATE.last_result
+        fr = live.STATE.last_frame_result
         joints = {}
         for name in chain:
             pb = arm.pose.bones[name]
@@ -452,7 +453,13 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
             "solved": r is not None,
             "message": live.STATE.message,
             "tip_error": float(orient_err(tip, tq)),
-            "solver_orientation_error": float(r.orientation_error) if r is not None else math.nan,
+            # issue 14: Live shows the stepper's output (the motion filter's, as Bake keys it): the
+            # orientation error of the pose shown, the filtered one when filtered
+            "solver_orientation_error": float(
+                fr.orientation_error if fr.filtered is None else fr.filtered_orientation_error
+            )
+            if r is not None
+            else math.nan,
             "threshold": float(s.threshold),
             "joints": joints,
         }

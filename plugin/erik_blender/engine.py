@@ -1,14 +1,14 @@
 """The solving engine: panel settings → ERIK skeleton, solver, posture, target → pose.
 
 All solving goes through the ``erik`` core; this module only gathers Blender's data
-(via ``rig``) and writes the answer back to the pose bones. Angles [rad], quaternions
-(w, x, y, z).
+(via ``rig``) and writes the answer back to the pose bones. Frames in sequence (Bake's
+range, Live's stepper) are ``motion``'s: ``erik.sequence`` is the one loop. Angles [rad],
+quaternions (w, x, y, z).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,12 +16,12 @@ import bpy
 import numpy as np
 
 import erik
-from erik import motion_filter, registry, rotations
-from erik._types import ArrayLike, BoolArray, FloatArray, IntArray
+from erik import registry, rotations
+from erik._types import ArrayLike, FloatArray
 from erik.errors import ErikError, SkeletonError
 from erik.interface import IKSolver
 
-from . import rig, rigmap, state
+from . import rig, rigmap
 
 # posture / target / solver caches live for the whole session, keyed by content
 _SOLVERS: dict[tuple[Any, ...], tuple[rigmap.RigMap, IKSolver]] = {}
@@ -222,71 +222,3 @@ def solve(su: Setup, problem: FrameProblem, previous: FloatArray | None = None) 
 def apply(su: Setup, angles_rad: ArrayLike) -> None:
     """Write joint angles (n,) [rad] to the pose bones."""
     rig.write_basis(su.arm, su.names, su.rig_map.basis_from_angles(angles_rad))
-
-
-def filter_params(settings: Any) -> motion_filter.FilterParams | None:
-    """The motion filter preset chosen in the panel, or None for no filtering."""
-    if settings.filter_preset == "NONE":
-        return None
-    return motion_filter.get_preset(settings.filter_preset)
-
-
-@dataclass
-class RangeSolution:
-    """A frame range solved frame by frame (warm-started), optionally filtered."""
-
-    names: list
-    rig_map: rigmap.RigMap
-    frames: IntArray  # (F,)
-    times_s: FloatArray  # (F,) [s] from the first frame
-    angles_rad: FloatArray  # (F, n) [rad] after the motion filter
-    raw_angles_rad: FloatArray  # (F, n) [rad] solver output
-    errors: FloatArray  # (F,) combined error of the raw solve
-    converged: BoolArray  # (F,)
-
-
-def solve_range(
-    context: bpy.types.Context,
-    settings: Any,
-    frame_start: int,
-    frame_end: int,
-    progress: Callable[[int, int], None] | None = None,
-) -> RangeSolution:
-    """Solve every frame of ``[frame_start, frame_end]`` (the scene is stepped through it).
-
-    Each frame warm-starts from the previous frame's solution; the motion filter of the
-    panel (Eq. 23) then runs over the sequence at the scene's frame rate.
-    """
-    if frame_end < frame_start:
-        raise ErikError(f"frame range is empty: start {frame_start} > end {frame_end}")
-    scene = context.scene
-    su = setup(settings)
-    frames = np.arange(frame_start, frame_end + 1)
-    n = len(su.names)
-    raw = np.zeros((len(frames), n))
-    errs = np.zeros(len(frames))
-    conv = np.zeros(len(frames), dtype=bool)
-    fps = scene.render.fps / scene.render.fps_base
-    prev = None
-    original = scene.frame_current
-    with state.live_suspended():
-        try:
-            for i, f in enumerate(frames):
-                scene.frame_set(int(f))
-                depsgraph = context.evaluated_depsgraph_get()
-                res = solve(su, frame_problem(settings, su, depsgraph, float(f)), prev)
-                raw[i] = res.angles
-                errs[i] = res.error
-                conv[i] = res.converged
-                prev = raw[i]
-                if progress is not None:
-                    progress(i + 1, len(frames))
-        finally:
-            scene.frame_set(original)
-    params = filter_params(settings)
-    if params is not None and len(frames) > 1:
-        sk = su.rig_map.skeleton
-        angles = motion_filter.filter_trajectory(raw, sk.lower, sk.upper, params, rate_hz=fps, initial_rad=raw[0])
-    else:
-        angles = raw.copy()
-    return RangeSolution(su.names, su.rig_map, frames, (frames - frames[0]) / fps, angles, raw, errs, conv)

@@ -27,7 +27,7 @@ import numpy as np
 from erik._types import FloatArray
 from erik.errors import ErikError
 
-from . import actions, engine, rig, rigmap, state
+from . import actions, engine, motion, rig, rigmap, state
 
 
 def _abspath(path: str, what: str) -> pathlib.Path:
@@ -93,7 +93,7 @@ def blender_usd_export(
 
 
 def write_solved_usd(
-    context: bpy.types.Context, sol: engine.RangeSolution, arm: bpy.types.Object, path: str
+    context: bpy.types.Context, sol: motion.RangeSolution, arm: bpy.types.Object, path: str
 ) -> pathlib.Path:
     """Write a solved frame range onto the user's rig: Blender's export of the armature with the solution.
 

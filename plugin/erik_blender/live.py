@@ -1,12 +1,16 @@
-"""Live solving: on a frame change or a target move, warp the keyed pose and write it.
+"""Live solving: on a frame change or a target move, step the sequence and write the pose.
 
-Two handlers (``frame_change_post``, ``depsgraph_update_post``) call ``update``. The
-posture is always evaluated from the action's F-Curves at the frame (never from the
-pose bones, which hold our own output), and a solve runs only when the solver's input
-(target τ, posture Ψ, solver) differs from the last solve's, so the depsgraph update
-that our own write causes does not trigger another solve.
+Two handlers (``frame_change_post``, ``depsgraph_update_post``) call ``update``. Live is
+an ``erik.sequence.Stepper`` (issue 14 item 2, docs/motion.md) with the panel's solver
+and motion filter — the same loop Bake runs over a range (``motion.solve_range`` →
+``erik.sequence.solve_sequence``), so scrubbing forward frame by frame shows Bake's
+poses. Jumping backwards, changing a setting or the chain, or toggling Live starts a new
+take (a cold solve, the filter at rest). The posture is always evaluated from the
+action's F-Curves at the frame (never from the pose bones, which hold our own output),
+and a solve runs only when the frame or the solver's input (τ, Ψ) changed, so the
+depsgraph update that our own write causes does not trigger another solve.
 
-The memory between updates (warm start, last input, message) is ``state.STATE``
+The memory between updates (stepper, last input, message) is ``state.STATE``
 (``live.STATE`` is the same object).
 """
 
@@ -20,11 +24,12 @@ import numpy as np
 
 from erik.errors import ErikError
 from erik.result import Result
+from erik.sequence import FilterSpec, Stepper
 
-from . import engine, rig, robot_link
-from .state import STATE
+from . import engine, motion, rig, robot_link
+from .state import STATE, new_take
 
-__all__ = ["STATE", "on_live_toggled", "register", "restore_keyed_pose", "unregister", "update"]
+__all__ = ["STATE", "new_take", "on_live_toggled", "register", "restore_keyed_pose", "unregister", "update"]
 
 
 def _settings(scene: bpy.types.Scene) -> Any:
@@ -39,37 +44,78 @@ def _tag_redraw() -> None:
                 area.tag_redraw()
 
 
+def _stepper(su: engine.Setup, spec: FilterSpec | None, frame: int, key: tuple[Any, ...]) -> Stepper:
+    """Live's stepper for this update, reset where a new take starts (docs/blender.md).
+
+    A new stepper (cold, filter at rest) when there is none or the solver or filter
+    changed; ``reset()`` (cold) when the frame went backwards — so scrubbing forward from
+    any frame gives a Bake starting there; on the same frame with a new input (the target
+    dragged) ``reset(previous)``: warm from the shown solution, the filter restarting at
+    the new solution. A later frame steps on (the warm start and the filter carry over).
+    """
+    st = STATE.stepper
+    if st is None or st.solver is not su.solver or st.filter != spec:
+        STATE.stepper = st = Stepper(su.solver, spec)
+    elif STATE.last_frame is not None and frame < STATE.last_frame:
+        st.reset()
+    elif frame == STATE.last_frame and key != STATE.last_input:
+        st.reset(st.previous)
+    return st
+
+
 def update(scene: bpy.types.Scene, depsgraph: bpy.types.Depsgraph | None = None, force: bool = False) -> Result | None:
-    """Solve the current frame if Live is on and the input changed; returns the Result or None."""
+    """Step Live's stepper on the current frame if Live is on and the input changed.
+
+    Returns the frame's ``erik.Result`` (the solution; ``STATE.last_frame_result`` holds
+    the whole ``FrameResult``, the filtered pose shown included), or None. ``force``
+    writes the shown pose again when nothing changed (a frame change re-evaluates the
+    action onto the pose bones).
+    """
     s = _settings(scene)
     if s is None or not s.live or STATE.suspended or STATE.busy:
         return None
     STATE.busy = True
     try:
         su = engine.setup(s)
-        problem = engine.frame_problem(s, su, depsgraph, float(scene.frame_current))
-        key = (
-            id(su.solver),
-            tuple(np.round(problem.target_wxyz, 12)),
-            tuple(np.round(problem.posture_rad, 12)),
+        spec = motion.filter_spec(s, scene)
+        frame = int(scene.frame_current)
+        problem = engine.frame_problem(s, su, depsgraph, float(frame))
+        key = (tuple(np.round(problem.target_wxyz, 12)), tuple(np.round(problem.posture_rad, 12)))
+        st = STATE.stepper
+        same = (
+            st is not None
+            and st.solver is su.solver
+            and st.filter == spec
+            and frame == STATE.last_frame
+            and key == STATE.last_input
+            and STATE.last_frame_result is not None
         )
-        if not force and key == STATE.last_input:
+        if same:
+            if force:
+                engine.apply(su, STATE.last_frame_result.output)
             return None
+        stepper = _stepper(su, spec, frame, key)
         t0 = time.perf_counter()
-        result = engine.solve(su, problem, STATE.previous)
+        fr = stepper.step(problem.target_wxyz, problem.posture_rad)
         STATE.rate.add(time.perf_counter() - t0)
-        engine.apply(su, result.angles)
+        engine.apply(su, fr.output)
+        result = fr.result
         STATE.last_input = key
+        STATE.last_frame = frame
+        STATE.last_frame_result = fr
         STATE.previous = np.array(result.angles)
         STATE.last_result = result
         STATE.solves += 1
+        honest = motion.honest_converged(su, result, problem.target_wxyz, problem.posture_rad)
+        STATE.last_converged = motion.shown_converged(honest, fr)  # of the pose shown (filtered or not)
         note = "" if problem.has_action or s.posture_source != "ACTION" else " (no action: rest pose used as posture)"
-        STATE.message = f"error {result.error:.4f} ({'converged' if result.converged else 'not converged'}){note}"
+        STATE.message = motion.status_line(honest, fr, result, note)
+        # the robot gets the solution: the bridge runs its own output filter (docs/robot.md), never a second one
         robot_link.submit(su.names, result.angles)
         return result
     except (ErikError, ValueError, OSError) as exc:
         STATE.message = f"ERIK: {exc}"
-        STATE.last_input = None
+        new_take()
         return None
     finally:
         STATE.busy = False
@@ -89,8 +135,8 @@ def restore_keyed_pose(scene: bpy.types.Scene) -> None:
 
 
 def on_live_toggled(settings: Any, context: bpy.types.Context) -> None:
-    """Update callback of the Live property."""
-    STATE.last_input = None
+    """Update callback of the Live property: each toggle starts a new take."""
+    new_take()
     STATE.previous = None
     scene = context.scene
     if settings.live:

@@ -16,7 +16,7 @@ import numpy as np
 from erik._types import ArrayLike, FloatArray
 from erik.errors import ErikError
 
-from . import actions, engine, export, rig, robot_link
+from . import actions, engine, export, motion, rig, robot_link
 from .state import STATE
 
 
@@ -79,7 +79,8 @@ class ERIK_OT_solve_now(bpy.types.Operator):
             return {"CANCELLED"}
         engine.apply(su, res.angles)
         STATE.previous = np.array(res.angles)
-        STATE.message = f"error {res.error:.4f} ({'converged' if res.converged else 'not converged'})"
+        STATE.last_converged = motion.honest_converged(su, res, problem.target_wxyz, problem.posture_rad)
+        STATE.message = motion.status_line(STATE.last_converged, None, res)
         self.report({"INFO"}, STATE.message)
         return {"FINISHED"}
 
@@ -103,8 +104,8 @@ class ERIK_OT_bake(bpy.types.Operator):
     bl_idname = "erik.bake"
     bl_label = "Bake"
     bl_description = (
-        "Solve the frame range (warm-started, motion filter applied) and key it into a new action; "
-        "your action is untouched"
+        "Solve the frame range (erik.sequence.solve_sequence: warm-started, motion filter applied) and key it "
+        "into a new action; reports the filter's deviation. Your action is untouched"
     )
     bl_options = {"REGISTER", "UNDO"}
 
@@ -117,7 +118,7 @@ class ERIK_OT_bake(bpy.types.Operator):
         s = context.scene.erik_ik
         start, end = _frame_range(context, s)
         try:
-            sol = engine.solve_range(context, s, start, end, _progress(context))
+            sol = motion.solve_range(context, s, start, end, _progress(context))
         except (ErikError, ValueError, OSError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
@@ -132,12 +133,9 @@ class ERIK_OT_bake(bpy.types.Operator):
             ad.action = action
             if slot is not None:
                 ad.action_slot = slot
-        bad = int((~sol.converged).sum())
-        self.report(
-            {"WARNING" if bad else "INFO"},
-            f"baked {len(sol.frames)} frames × {len(sol.names)} bones into action {action.name!r}"
-            + (f"; {bad} frames did not converge" if bad else ""),
-        )
+        summary = motion.bake_summary(sol, action.name, float(s.threshold))
+        STATE.bake = summary
+        self.report({"WARNING" if summary.not_converged or summary.frames_over else "INFO"}, summary.message)
         STATE.message = f"baked into {action.name!r}"
         return {"FINISHED"}
 
@@ -169,7 +167,7 @@ class ERIK_OT_export(bpy.types.Operator):
                 raise ErikError("choose a USD output file in the ERIK panel")
             if self.csv and not s.csv_path:
                 raise ErikError("choose a robot CSV output file in the ERIK panel")
-            sol = engine.solve_range(context, s, start, end, _progress(context))
+            sol = motion.solve_range(context, s, start, end, _progress(context))
             if self.usd:
                 written.append(str(export.write_solved_usd(context, sol, s.armature, s.usd_path)))
             if self.csv:

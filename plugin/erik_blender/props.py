@@ -62,7 +62,7 @@ def _live_update(self: bpy.types.PropertyGroup, context: bpy.types.Context) -> N
 
 
 def _settings_changed(self: bpy.types.PropertyGroup, context: bpy.types.Context) -> None:
-    live.STATE.last_input = None
+    live.new_take()  # a changed setting or chain starts a new take (docs/blender.md)
     # the per-bone settings (ERIK_PG_joint) share this callback: Live is a scene setting
     if context.scene.erik_ik.live:
         live.update(context.scene, context.evaluated_depsgraph_get(), force=True)
@@ -184,9 +184,13 @@ class ERIK_PG_settings(bpy.types.PropertyGroup):
     frame_end: IntProperty(name="End", default=250)
     filter_preset: EnumProperty(
         name="Motion Filter",
-        description="Nutty Motion Filter preset run over Bake / Export at the scene's frame rate (Eq. 23)",
+        description=(
+            "Nutty Motion Filter preset (Eq. 23) run at the scene's frame rate on Live, Bake and Export alike "
+            "(the robot link keeps the bridge's own filter)"
+        ),
         items=_filter_items,
         default=1 + motion_filter.preset_names().index(motion_filter.DEFAULT_PRESET),  # after "NONE"
+        update=_settings_changed,
     )
     assign_baked: BoolProperty(
         name="Assign Baked Action",

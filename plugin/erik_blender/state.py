@@ -45,9 +45,15 @@ class SessionState:
     Attributes:
         suspended: > 0 while Bake / Export step through frames (Live does not solve then).
         busy: True during a Live update (our own pose write must not start another).
-        last_input: Key of the last solve's input (solver, τ, Ψ), or None.
-        previous: Last solution (n,) [rad], the warm start of the next solve, or None.
-        last_result: The last Live ``erik.Result``, or None.
+        last_input: Key of the last Live solve's input (τ, Ψ), or None.
+        previous: Last solution (n,) [rad] (Live's or Solve Now's), Solve Now's warm start, or None.
+        last_result: The last Live ``erik.Result`` (the solution, before the filter), or None.
+        stepper: Live's ``erik.sequence.Stepper`` (solver + filter state), or None: the next
+            Live update starts a new take (docs/blender.md, "Live, Bake and the filter report").
+        last_frame: The scene frame Live last stepped, or None.
+        last_frame_result: The last Live ``erik.sequence.FrameResult``, or None.
+        last_converged: Whether that solve converged honestly (``motion.honest_converged``).
+        bake: The last Bake's ``motion.BakeSummary`` (the panel shows it), or None.
         message: One line for the panel.
         rate: Live solves per second.
         solves: Live solves since the last reset.
@@ -62,12 +68,25 @@ class SessionState:
         self.last_input: tuple[Any, ...] | None = None
         self.previous: Any = None
         self.last_result: Any = None
+        self.stepper: Any = None
+        self.last_frame: int | None = None
+        self.last_frame_result: Any = None
+        self.last_converged = False
+        self.bake: Any = None
         self.message = ""
         self.rate = Rate()
         self.solves = 0
 
 
 STATE = SessionState()
+
+
+def new_take() -> None:
+    """Forget Live's stepper: the next Live update starts a new take (a cold solve, the
+    filter at rest at its solution), as a Bake starting at that frame would."""
+    STATE.stepper = None
+    STATE.last_frame = None
+    STATE.last_input = None
 
 
 @contextmanager

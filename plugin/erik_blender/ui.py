@@ -115,6 +115,19 @@ class ERIK_PT_bake(_Base, bpy.types.Panel):
         col.prop(s, "filter_preset")
         col.prop(s, "assign_baked")
         col.operator("erik.bake", icon="KEYINGSET")
+        b = STATE.bake
+        if b is not None:  # the last Bake's report (motion.bake_summary)
+            col.label(text=f"last bake: {b.frames} frames into {b.action!r}", icon="INFO")
+            if b.filter:
+                dev = f"{b.deviation_mean_deg:.2f}° mean, {b.deviation_max_deg:.2f}° max"
+                col.label(text=f"filter {b.filter}: filtered poses {dev} off the solutions")
+                over = ", ".join(str(f) for f in b.frames_over[:8]) + (" …" if len(b.frames_over) > 8 else "")
+                col.label(
+                    text=f"{len(b.frames_over)} filtered frames over {b.threshold:g}" + (f": {over}" if over else ""),
+                    icon="ERROR" if b.frames_over else "CHECKMARK",
+                )
+            if b.not_converged:
+                col.label(text=f"{b.not_converged} frames did not converge", icon="ERROR")
         col.separator()
         col.prop(s, "usd_path")
         col.prop(s, "csv_path")
