@@ -22,10 +22,21 @@ from .hyperparameters import Hyperparameters as Hyperparameters
 from .interface import IKSolver as IKSolver
 from .kinematics import Pose as Pose
 from .kinematics import forward_kinematics as forward_kinematics
+from .look_at import LookAtResult as LookAtResult
+from .look_at import solve_look_at as solve_look_at
 from .presets import PRESET_NAMES as PRESET_NAMES
 from .presets import preset as preset
 from .result import BatchResult as BatchResult
 from .result import Result as Result
+from .rig_draft import RigDraft as RigDraft
+from .rig_model import Rig as Rig
+from .rig_model import RigFrame as RigFrame
+from .sequence import Stepper as Stepper
+from .sequence import solve_sequence as solve_sequence
+from .sequence_types import FilterSpec as FilterSpec
+from .sequence_types import FrameResult as FrameResult
+from .sequence_types import LookAtSpec as LookAtSpec
+from .sequence_types import SequenceResult as SequenceResult
 from .skeleton import Joint as Joint
 from .skeleton import Skeleton as Skeleton
 from .solver import Solver as Solver
@@ -50,23 +61,34 @@ __all__ = [
     "ErikError",
     "ErrorTerms",
     "FileFormatError",
+    "FilterSpec",
+    "FrameResult",
     "HardwareError",
     "Hyperparameters",
     "IKSolver",
     "Joint",
+    "LookAtResult",
+    "LookAtSpec",
     "ParameterError",
     "PRESET_NAMES",
     "Pose",
     "Result",
+    "Rig",
+    "RigDraft",
+    "RigFrame",
+    "SequenceResult",
     "Skeleton",
     "SkeletonError",
     "Solver",
     "SolverError",
+    "Stepper",
     "TargetError",
     "forward_kinematics",
     "motion_filter",
     "preset",
     "registry",
     "score",
+    "solve_look_at",
+    "solve_sequence",
     "solvers",
 ]
