@@ -170,6 +170,8 @@ def test_panels_draw_every_setting(session):
     # issue 14: the symmetric end-point switch is in the main panel (not a closed sub-panel)
     assert "symmetric_endpoint" in drawn["ERIK_PT_main"]
     assert "symmetric_endpoint" not in drawn["ERIK_PT_solver"]
+    # the motion filter runs on Live too (one sequence for Live and Bake): in the main panel as well
+    assert "filter_preset" in drawn["ERIK_PT_main"]
     for needed in ("rig_path", "library_export_source", "library_export_path"):
         assert needed in drawn["ERIK_PT_library"], needed
 

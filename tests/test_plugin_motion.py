@@ -46,6 +46,7 @@ PATH_START = [0.5, 0.2, -0.3, -0.2, 0.4]  # [rad] the joint path the targets com
 PATH_END = [0.3, 0.35, -0.15, -0.35, 0.3]  # ≤ 0.5°/frame per joint: a slow target the filter can follow
 POSTURE_KEYS = {1: [0.4, 0.1, -0.2, -0.1, 0.3], F: [0.2, 0.3, -0.1, -0.3, 0.2]}  # the animator's keys
 BACK_TO = 18  # the second scrub starts here after a jump backwards
+SETTING_AT = 6  # a setting changes at this frame while Live is on
 THRESHOLD = 0.04  # the panel's default (erik.Hyperparameters().threshold)
 
 
@@ -178,6 +179,11 @@ def test_a_jump_backwards_starts_a_new_take_like_a_bake_from_there(session):
     assert np.array_equal(np.array(j["live_solved"]), np.array(j["bake_raw"]))
 
 
+def test_a_changed_setting_starts_a_new_take(session):
+    j = session["setting"]
+    assert np.array_equal(np.array(j["live_shown"]), np.array(j["bake_angles"]))
+
+
 def test_the_robot_gets_the_solutions_not_a_second_filter(session):
     # what Live handed the robot link per frame is the solver's solution (the bridge filters it)
     live = session["live"]
@@ -216,6 +222,14 @@ def test_bake_reports_the_filters_deviation(session):
         "filter Fast Smooth: filtered poses" in labels
         and f"{len(b['frames_over'])} filtered frames over 0.04" in labels
     )
+
+
+def test_export_reports_the_filters_deviation_too(session):
+    assert session["export_op"] == ["FINISHED"]
+    b = session["bake"]
+    line = re.search(r"wrote \S+track\.csv; (motion filter 'Fast Smooth': [^\n]+)", session["stdout"])
+    assert line, session["stdout"][-2000:]
+    assert b["message"].endswith(line.group(1))  # the same range, the same filter: the same figures
 
 
 def test_the_frames_listed_over_the_threshold_are_the_far_ones(session):
@@ -386,6 +400,23 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
         "bake_angles": sol.angles_rad.tolist(),
         "bake_raw": sol.raw_angles_rad.tolist(),
     }
+
+    # --- a setting changed while Live is on: a new take from that frame (here: a new threshold)
+    s.live = True
+    scrub(1, SETTING_AT)
+    s.threshold = 0.05
+    changed = scrub(SETTING_AT, F)
+    s.live = False
+    sol = motion.solve_range(bpy.context, s, SETTING_AT, F)
+    report["setting"] = {
+        "live_shown": [r["shown"] for r in changed],
+        "bake_angles": sol.angles_rad.tolist(),
+    }
+    s.threshold = THRESHOLD
+
+    # --- Export (robot CSV only): its report carries the filter's line too
+    s.csv_path = str(out / "track.csv")
+    report["export_op"] = sorted(bpy.ops.erik.export(usd=False, csv=True))
 
     # --- Solve Now on a rolled frame
     scene.frame_set(F)

@@ -216,6 +216,28 @@ def _frame_list(frames: Sequence[int]) -> str:
     return shown + (f", … ({len(frames)} frames)" if len(frames) > SHOWN_FRAMES else "")
 
 
+def filter_text(sol: RangeSolution, threshold: float) -> tuple[str, float, float, tuple[int, ...]]:
+    """The filter's part of a report: ``(text, deviation mean [deg], max [deg], frames over)``.
+
+    The text names the preset, the deviation of the filtered poses from the solutions
+    (mean and max over the frames of ``max_k |θ̃_k − θ_k|``, degrees; ``erik.sequence_report``)
+    and the scene frames whose filtered error (Eq. 19) exceeds the threshold.
+    """
+    rep = sol.sequence.report
+    if rep is None or sol.filter is None:
+        return "no motion filter (the solutions are keyed)", 0.0, 0.0, ()
+    F = len(sol.frames)
+    mean, mx = rep.deviation_mean_deg, rep.deviation_max_deg
+    over = tuple(int(sol.frames[i]) for i in np.flatnonzero(rep.over_threshold))
+    text = (
+        f"motion filter {str(sol.filter.params)!r}: filtered poses deviate from the solutions by {mean:.2f}° mean, "
+        f"{mx:.2f}° max; {len(over)} of {F} filtered frames exceed the error threshold {threshold:g}"
+    )
+    if over:
+        text += f" (frames {_frame_list(over)})"
+    return text, mean, mx, over
+
+
 def bake_summary(sol: RangeSolution, action_name: str, threshold: float) -> BakeSummary:
     """The Bake's report: frames, non-converged solutions, the filter's deviation (mean and
     max, degrees, filtered vs solved) and the frames whose filtered error exceeds the threshold."""
@@ -224,20 +246,6 @@ def bake_summary(sol: RangeSolution, action_name: str, threshold: float) -> Bake
     text = f"baked {F} frames × {len(sol.names)} bones into action {action_name!r}"
     if bad:
         text += f"; {bad} frames did not converge"
-    rep = sol.sequence.report
-    over: tuple[int, ...] = ()
-    mean = mx = 0.0
-    name = ""
-    if rep is not None and sol.filter is not None:
-        name = str(sol.filter.params)
-        mean, mx = rep.deviation_mean_deg, rep.deviation_max_deg
-        over = tuple(int(sol.frames[i]) for i in np.flatnonzero(rep.over_threshold))
-        text += (
-            f"; motion filter {name!r}: filtered poses deviate from the solutions by {mean:.2f}° mean, "
-            f"{mx:.2f}° max; {len(over)} of {F} filtered frames exceed the error threshold {threshold:g}"
-        )
-        if over:
-            text += f" (frames {_frame_list(over)})"
-    else:
-        text += "; no motion filter (the solutions are keyed)"
-    return BakeSummary(action_name, F, bad, name, mean, mx, over, float(threshold), text)
+    ftext, mean, mx, over = filter_text(sol, threshold)
+    name = "" if sol.filter is None else str(sol.filter.params)
+    return BakeSummary(action_name, F, bad, name, mean, mx, over, float(threshold), f"{text}; {ftext}")

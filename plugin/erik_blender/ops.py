@@ -179,7 +179,8 @@ class ERIK_OT_export(bpy.types.Operator):
         except (ErikError, ValueError, OSError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        self.report({"INFO"}, "wrote " + ", ".join(written))
+        ftext, _mean, _max, over = motion.filter_text(sol, float(s.threshold))
+        self.report({"WARNING" if over else "INFO"}, "wrote " + ", ".join(written) + "; " + ftext)
         return {"FINISHED"}
 
 

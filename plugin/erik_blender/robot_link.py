@@ -6,6 +6,11 @@ only hands it the newest solution (``submit`` never blocks). A timer polls the
 bridge's health: a lost port shows a message in the panel and stops streaming; every
 stop runs on a helper thread, so Blender never waits for the robot.
 
+What the bridge gets is what Live *solves* — the ``erik.sequence.Stepper``'s solution of
+the frame, not the pose the panel's motion filter shows — because the bridge runs its own
+output filter at the robot's rate (issue 14 item 2): one filter before the servos, never
+two stacked (docs/blender.md, "Robot preview").
+
 Angles [rad]; joints are matched to the calibration by bone name.
 """
 
@@ -148,7 +153,8 @@ def connect(settings: Any, joint_names: Sequence[str]) -> None:
 
 
 def submit(names: Sequence[str], angles_rad: Sequence[float] | FloatArray) -> None:
-    """Hand the newest Live solution (n,) [rad] to the bridge (no-op when not connected)."""
+    """Hand the newest Live solution (n,) [rad] — unfiltered: the bridge filters — to the bridge
+    (no-op when not connected)."""
     config, cal = LINK.config, LINK.calibration  # set and cleared together by connect / disconnect
     if config is None or cal is None or LINK.failed:
         return

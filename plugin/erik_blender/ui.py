@@ -42,6 +42,8 @@ class ERIK_PT_main(_Base, bpy.types.Panel):
                 except (ErikError, ValueError, OSError, ImportError) as exc:
                     col.label(text=str(exc), icon="ERROR")
         col.separator()
+        # Live, Bake and Export run the same sequence with this filter (docs/blender.md)
+        col.prop(s, "filter_preset")
         row = col.row(align=True)
         row.prop(s, "live", toggle=True, icon="PLAY" if not s.live else "PAUSE")
         row.operator("erik.solve_now", icon="CON_KINEMATIC")
@@ -112,7 +114,6 @@ class ERIK_PT_bake(_Base, bpy.types.Panel):
             row = col.row(align=True)
             row.prop(s, "frame_start")
             row.prop(s, "frame_end")
-        col.prop(s, "filter_preset")
         col.prop(s, "assign_baked")
         col.operator("erik.bake", icon="KEYINGSET")
         b = STATE.bake
