@@ -52,7 +52,8 @@ class SessionState:
             Live update starts a new take (docs/blender.md, "Live, Bake and the filter report").
         last_frame: The scene frame Live last stepped, or None.
         last_frame_result: The last Live ``erik.sequence.FrameResult``, or None.
-        last_converged: Whether that solve converged honestly (``motion.honest_converged``).
+        last_converged: Whether the pose shown meets the threshold honestly (Live:
+            ``motion.shown_converged``; Solve Now: ``motion.honest_converged``).
         bake: The last Bake's ``motion.BakeSummary`` (the panel shows it), or None.
         message: One line for the panel.
         rate: Live solves per second.
