@@ -18,6 +18,9 @@ and measures:
 - ``live``: a whole Live update as the animator sees it: move the target, let Blender
   re-evaluate (``view_layer.update()``), the depsgraph handler reads the keyed pose from
   the action, solves, writes the pose bones;
+- ``scrub``: Live stepping forward frame by frame (``scene.frame_set(f + 1)`` → the frame
+  handler → the ``erik.sequence.Stepper`` steps: warm-started solve + the panel's motion
+  filter → pose) on a target keyed once per frame along a smooth joint path;
 - ``setup``: what every solve does before solving: read the chain's bones and look up the
   rig map and solver by every flag that matters (``engine.setup``, a cache hit);
 - ``poll``: a button's ``poll()`` (``engine.setup_problem``).
@@ -172,7 +175,34 @@ def _child(zip_path: str, presets: list, seconds: float) -> None:
             "median_ms": 1e3 * float(np.median(ltimes)),
             "solved": done,
         }
-        out["presets"][name] = {"solve": solve, "live": live_stats, **checks}
+        # Live scrubbed forward: the target keyed once per frame along a smooth joint path
+        a0, a1 = rng.uniform(sk.lower, sk.upper) * 0.5, rng.uniform(sk.lower, sk.upper) * 0.5
+        n_frames = 240
+        for f in range(1, n_frames + 1):
+            u = (f - 1) / (n_frames - 1)
+            target.rotation_quaternion = mathutils.Quaternion(tuple(su.rig_map.tip_world(a0 + (a1 - a0) * u, arm_q)))
+            target.keyframe_insert("rotation_quaternion", frame=f)
+        with bpy.context.temp_override(scene=scene):
+            scene.frame_set(1)
+            s.live = True
+            stimes, solves0 = [], live.STATE.solves
+            deadline = time.perf_counter() + seconds
+            f = 1
+            while time.perf_counter() < deadline and f < n_frames:
+                f += 1
+                t0 = time.perf_counter()
+                scene.frame_set(f)
+                stimes.append(time.perf_counter() - t0)
+            scrub_done = live.STATE.solves - solves0
+            s.live = False
+        scrub = {
+            "n": len(stimes),
+            "per_s": len(stimes) / sum(stimes),
+            "median_ms": 1e3 * float(np.median(stimes)),
+            "solved": scrub_done,
+            "filter": s.filter_preset,
+        }
+        out["presets"][name] = {"solve": solve, "live": live_stats, "scrub": scrub, **checks}
     print("RESULT " + json.dumps(out))
 
 
@@ -237,6 +267,11 @@ def main(argv=None) -> int:
                 print(
                     f"{label:<7} {name:<6} {'live':<6} {lv['per_s']:>11,.0f} {lv['median_ms']:>10.3f} {lv['n']:>6}  "
                     f"{lv['solved']} Live solves (target move → depsgraph → solve → pose)"
+                )
+                sc = r["scrub"]
+                print(
+                    f"{label:<7} {name:<6} {'scrub':<6} {sc['per_s']:>11,.0f} {sc['median_ms']:>10.3f} {sc['n']:>6}  "
+                    f"{sc['solved']} frame steps (frame change → Stepper.step, filter {sc['filter']} → pose)"
                 )
                 for what, note in (
                     ("setup", "chain read + checked against the cache key (every solve)"),
