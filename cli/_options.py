@@ -14,6 +14,7 @@ import click
 from erik._jit import JIT_ENABLED
 from erik.io.formats import USD_WRITE_SUFFIXES, describe
 from erik.io.rig_loader import TARGET_SPACES
+from erik.jobs.look_at_targets import LOOK_AT_FROM_END, LOOK_AT_MODES
 from erik.jobs.outputs import interruptible as interruptible
 from erik.jobs.outputs import wrote as wrote
 
@@ -112,6 +113,36 @@ def symmetric_option() -> Callable[[F], F]:
             "declaration; erik's own files and the presets: on; a Blender export or a URDF: off unless declared."
         ),
     )
+
+
+def look_at_option() -> Callable[[F], F]:
+    """``--look-at from-end|from-root``: how points to look at are solved (docs/warp.md, "Look-at targets")."""
+    return click.option(
+        "--look-at",
+        "look_at",
+        type=click.Choice(LOOK_AT_MODES),
+        default=LOOK_AT_FROM_END,
+        show_default=True,
+        help=(
+            "For targets given as points (point_x,point_y,point_z): from-end aims the end-point through the "
+            "point as seen from the end-point itself; from-root aims parallel to the root → point line."
+        ),
+    )
+
+
+def echo_warnings(lines: tuple[str, ...]) -> None:
+    """Each line on stderr as ``erik: warning: <line>`` (a job's warnings are data; the CLI prints them)."""
+    for line in lines:
+        click.echo(f"erik: warning: {line}", err=True)
+
+
+def look_at_note(mode: str | None, inside: int, unreachable: int, solves: int) -> str:
+    """``"; look-at from-end: 2 of 40 stopped short (…)"`` for a summary line; "" for orientation targets."""
+    if mode is None:
+        return ""
+    short = inside + unreachable
+    why = f" ({inside} inside the end segment, {unreachable} not reachable within the limits)" if short else ""
+    return f"; look-at {mode}: {short} of {solves} stopped short{why}"
 
 
 def with_symmetric_flag(hyper: tuple[str, ...], flag: bool | None) -> tuple[str, ...]:

@@ -15,7 +15,10 @@ from ._options import (
     USD_OUT,
     csv_option,
     degrees_option,
+    echo_warnings,
     interruptible,
+    look_at_note,
+    look_at_option,
     out_option,
     progress,
     quiet_option,
@@ -34,6 +37,7 @@ def _header(plan: AnimatePlan) -> str:
         f"{plan.targets.name} ({plan.n_samples} samples) at {plan.rate_hz:g} Hz, {label}"
         + ("" if plan.symmetric_endpoint else "; symmetric end-point off")
         + ("" if plan.target_space == "skeleton" else "; targets in world space")
+        + ("" if plan.look_at is None else f"; points looked at {plan.look_at}")
     )
 
 
@@ -44,12 +48,18 @@ def _summary(s: AnimateSummary) -> str:
         if s.max_speed is None or s.velocity_limit is None
         else f"filter max speed {math.degrees(s.max_speed):.1f}°/s (limit {math.degrees(s.velocity_limit):.1f}°/s)"
     )
+    if s.deviation_mean_deg is not None and s.deviation_max_deg is not None:
+        filt += (
+            f", deviation from the solutions {s.deviation_mean_deg:.2f}° mean / {s.deviation_max_deg:.2f}° max, "
+            f"{s.filtered_over_threshold} filtered frames over the threshold"
+        )
     return (
         f"{F} frames at {s.plan.rate_hz:g} Hz ({s.duration_s:.2f} s): {s.converged} converged "
         f"({100.0 * s.converged / F:.1f}%, error ≤ {s.threshold}); "
         f"mean error {s.mean_error:.4f} (orientation {s.mean_orientation_error:.4f}, "
         f"posture {s.mean_posture_error:.4f} raw, α={s.error_aggravation}); "
         f"solved {s.frames_per_second:,.0f} frames/s (warm-started, {s.solve_seconds:.3f} s); {filt}"
+        f"{look_at_note(s.plan.look_at, s.look_at_inside, s.look_at_unreachable, F)}"
         f"; total {s.total_seconds:.2f} s; wrote {wrote(s.outputs)}"
     )
 
@@ -59,8 +69,16 @@ def _summary(s: AnimateSummary) -> str:
 @targets_option("Target track over time: a USD file with a time-sampled transform, or a CSV with a time_s column.")
 @out_option(f"Output USD animation {USD_OUT}, one time code per output frame, onto the keyframes' rig.", required=False)
 @csv_option("Also write the robot CSV: time_s and one column per joint of the chain (docs/robot.md).")
+@click.option(
+    "--frames-csv",
+    "frames_csv",
+    type=click.Path(dir_okay=False, path_type=pathlib.Path),
+    default=None,
+    help="Also write one row per frame: the solve's and the filtered pose's errors, the filter's deviation [deg].",
+)
 @rig_options("KEYFRAMES")
 @symmetric_option()
+@look_at_option()
 @degrees_option("Robot CSV angles in degrees (columns *_deg) instead of radians.")
 @click.option(
     "--rate",
@@ -98,12 +116,14 @@ def animate(
     targets_path: pathlib.Path,
     out: pathlib.Path | None,
     out_csv: pathlib.Path | None,
+    frames_csv: pathlib.Path | None,
     rig_path: pathlib.Path | None,
     skeleton_path: pathlib.Path | None,
     root: str | None,
     tip: str | None,
     target_space: str,
     symmetric_endpoint: bool | None,
+    look_at: str,
     degrees: bool,
     rate_hz: float,
     filter_name: str,
@@ -122,6 +142,9 @@ def animate(
     warm-started from the previous frame's solution, and then passed through the Nutty
     Motion Filter at the output rate, so that no joint moves faster than the filter's
     velocity limit. Writes a USD animation and, with --csv, a robot joint-angle CSV.
+    The summary gives the filter's deviation from the solutions (mean and max); a warning
+    line says when filtered frames miss the error threshold. A track of points
+    (point_x,point_y,point_z) is looked at (--look-at).
 
     \b
     Examples:
@@ -129,13 +152,17 @@ def animate(
       erik animate assets/animations/lamp6_performance.usda -t assets/targets/look_at.usda -o take.usda --csv take.csv --rate 100
       erik animate assets/animations/lamp6_performance.usda -t assets/targets/look_at.usda -o take.usda --filter Heavy --max-velocity 40
     """  # noqa: E501 (the examples print as they are written)
-    check_usd_and_csv_outputs(out, out_csv, inputs=(keyframes, targets_path, rig_path, skeleton_path))
-    with interruptible(out, out_csv):
+    check_usd_and_csv_outputs(
+        out, out_csv, inputs=(keyframes, targets_path, rig_path, skeleton_path), frames_csv=frames_csv
+    )
+    with interruptible(out, out_csv, frames_csv):
         summary = run_animate(
             keyframes,
             targets_path,
             out,
             out_csv=out_csv,
+            frames_csv=frames_csv,
+            look_at=look_at,
             skeleton=skeleton_path,
             rig_file=rig_path,
             root=root,
@@ -149,6 +176,7 @@ def animate(
             max_acceleration_deg=max_acceleration_deg,
             solving=lambda plan: progress(removed_note(plan.removed_temporaries) + _header(plan), plan.frames, quiet),
         )
+    echo_warnings(summary.warnings)
     click.echo(_summary(summary))
 
 

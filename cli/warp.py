@@ -15,6 +15,8 @@ from ._options import (
     csv_option,
     degrees_option,
     interruptible,
+    look_at_note,
+    look_at_option,
     out_option,
     progress,
     quiet_option,
@@ -35,6 +37,7 @@ def _header(plan: WarpPlan) -> str:
         f"{plan.n_postures} postures × {plan.n_targets} targets = {plan.solves} solves"
         + ("" if plan.symmetric_endpoint else "; symmetric end-point off")
         + ("" if plan.target_space == "skeleton" else "; targets in world space")
+        + ("" if plan.look_at is None else f"; points looked at {plan.look_at}")
     )
 
 
@@ -47,7 +50,9 @@ def _summary(s: WarpSummary) -> str:
         f"mean error {s.mean_error:.4f} (orientation {s.mean_orientation_error:.4f}, "
         f"posture {s.mean_posture_error:.4f} raw, α={s.error_aggravation}); "
         f"{s.solve_seconds:.3f} s, {s.solves_per_second:,.0f} solves/s "
-        f"on {s.threads} thread{'s' if s.threads != 1 else ''}; total {s.total_seconds:.2f} s; wrote {wrote(s.outputs)}"
+        f"on {s.threads} thread{'s' if s.threads != 1 else ''}"
+        f"{look_at_note(p.look_at, s.look_at_inside, s.look_at_unreachable, N)}"
+        f"; total {s.total_seconds:.2f} s; wrote {wrote(s.outputs)}"
     )
 
 
@@ -61,6 +66,7 @@ def _summary(s: WarpSummary) -> str:
 @robot_csv_option("Also write a robot CSV of the same frames, 1/FPS s apart, in the chain's joint names (erik stream).")
 @rig_options("LIBRARY")
 @symmetric_option()
+@look_at_option()
 @degrees_option("CSV joint angles in degrees (columns *_deg) instead of radians (*_rad).")
 @click.option("--posture", "only", multiple=True, metavar="NAME", help="Warp only this posture (repeatable).")
 @click.option("--threads", type=click.IntRange(min=1), default=None, help="Solver threads (default: all cores).")
@@ -96,6 +102,7 @@ def warp(
     tip: str | None,
     target_space: str,
     symmetric_endpoint: bool | None,
+    look_at: str,
     degrees: bool,
     only: tuple[str, ...],
     threads: int | None,
@@ -113,6 +120,8 @@ def warp(
     All postures × targets are solved in parallel; the USD output holds one time code
     per (posture, target), with the names of both and the errors as time-sampled erik:
     attributes. Ends with a summary line: how many converged, mean errors, time.
+    Targets given as points (point_x,point_y,point_z) are looked at (--look-at); the
+    summary says how many look-ats stopped short of their point.
 
     \b
     Examples:
@@ -138,6 +147,7 @@ def warp(
             tip=tip,
             target_space=target_space,
             symmetric_endpoint=symmetric_endpoint,
+            look_at=look_at,
             degrees=degrees,
             only=only,
             threads=threads,

@@ -22,14 +22,11 @@ from .._types import ArrayLike, FloatArray
 from ..errors import ErikError, FileFormatError
 from ..rig_draft import RigDraft
 from ..rig_model import Rig
-from .formats import CSV_SUFFIXES, USD_READ_SUFFIXES, suffix_of
+from .formats import CSV_SUFFIXES, URDF_SUFFIXES, USD_READ_SUFFIXES, is_urdf, suffix_of
 from .rig_file import RigFile, read_rig_file
 from .target_set import TargetSet
 
 PathLike = str | os.PathLike[str]
-
-#: URDF robot descriptions.
-URDF_SUFFIXES: tuple[str, ...] = (".urdf",)
 
 #: ``--target-space`` choices: "skeleton" (the default: the tip's orientation in the
 #: skeleton's space) and "world" (the tip's orientation in the scene).
@@ -59,11 +56,6 @@ class LoadedRig:
         if self.source is None:
             return "preset"
         return "urdf" if self.rig.zero_rule == "urdf" else "usd"
-
-
-def is_urdf(path: PathLike) -> bool:
-    """Whether ``path`` names a URDF file."""
-    return suffix_of(str(path)) in URDF_SUFFIXES
 
 
 def complete_draft(draft: RigDraft, rig_file: RigFile | None, skeleton: PathLike) -> Rig:
@@ -255,8 +247,11 @@ def load_library(
         loaded = load_rig(skeleton, rig_file=rig_file, root=root, tip=tip)
         rig = loaded.rig
         if timed:
-            from .robot_csv import read_robot_csv
+            from .robot_csv import check_robot_csv_zero, read_robot_csv
 
+            # keyframes recorded against another zero would move every joint by the
+            # difference: refused (docs/urdf.md, "Robot CSV: the zero it was written against")
+            check_robot_csv_zero(lib, rig)
             cols, times, angles = read_robot_csv(lib)
             keys = _csv_columns(lib, rig, tuple(cols), angles)
             return Library(loaded, tuple(f"key_{i:04d}" for i in range(len(keys))), keys, times)

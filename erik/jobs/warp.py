@@ -1,8 +1,9 @@
 """The warp job: every posture of a library × every target, solved and written out.
 
 ``run_warp`` is the whole of ``erik warp`` (cli/warp.py parses, calls it and prints
-its ``WarpSummary``); ``warp`` is the solving step alone. docs/warp.md describes the
-command and its output formats.
+its ``WarpSummary``); ``warp`` is the solving step alone. A target set of points to look
+at is solved with ``erik.look_at`` instead (``erik.jobs.look_at_targets``, issue 14
+item 4). docs/warp.md describes the command and its output formats.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ from ..io.warp_csv import write_warp_csv as write_warp_csv
 from ..result import BatchResult
 from ..rig_model import Rig
 from ..solver import Solver
+from .look_at_targets import LOOK_AT_FROM_END, LOOK_AT_INSIDE, LOOK_AT_UNREACHABLE, LookAtBatch, look_at_batch
+from .look_at_targets import look_at_spec as look_at_spec
+from .look_at_targets import points_in_skeleton as points_in_skeleton
 from .outputs import DEFAULT_FPS as DEFAULT_FPS
 from .outputs import frame_order as frame_order
 from .outputs import write_warp_outputs as write_outputs
@@ -73,6 +77,7 @@ class WarpPlan:
         symmetric_endpoint: Whether the solves count the end-point rolled 180° about its
             aim as reached (``resolve_symmetric_endpoint``: flag > rig > off).
         target_space: "skeleton" or "world" (docs/own-rig.md, "Frames").
+        look_at: "from-end" or "from-root" when the targets are points to look at, else None.
     """
 
     library: pathlib.Path
@@ -83,6 +88,7 @@ class WarpPlan:
     removed_temporaries: tuple[pathlib.Path, ...] = ()
     symmetric_endpoint: bool = True
     target_space: str = "skeleton"
+    look_at: str | None = None
 
     @property
     def solves(self) -> int:
@@ -105,6 +111,8 @@ class WarpSummary:
         threads: numba threads used.
         total_seconds: Wall-clock time of the whole job, reading and writing included [s].
         outputs: The files written: the USD animation, the CSV, the robot CSV (those asked for).
+        look_at_inside, look_at_unreachable: Look-at solves that stopped short of their
+            point: inside the end-point's own segment, or not aimed at within the limits.
     """
 
     plan: WarpPlan
@@ -118,6 +126,13 @@ class WarpSummary:
     threads: int
     total_seconds: float
     outputs: tuple[pathlib.Path, ...]
+    look_at_inside: int = 0
+    look_at_unreachable: int = 0
+
+    @property
+    def look_at_short(self) -> int:
+        """Look-at solves that do not aim through their point (0 for orientation targets)."""
+        return self.look_at_inside + self.look_at_unreachable
 
     @property
     def solves(self) -> int:
@@ -265,6 +280,7 @@ def run_warp(
     tip: str | None = None,
     target_space: str = "skeleton",
     symmetric_endpoint: bool | None = None,
+    look_at: str = LOOK_AT_FROM_END,
     solving: Callable[[WarpPlan], AbstractContextManager[Progress | None]] | None = None,
 ) -> WarpSummary:
     """``erik warp``: read a posture library and a target set, solve P × T, write USD / CSV / robot CSV.
@@ -273,7 +289,7 @@ def run_warp(
         library: USD posture library (docs/usd.md; a foreign export with ``rig_file``), or a
             posture CSV with ``skeleton`` (docs/own-rig.md).
         targets: Target set, ``.csv`` or USD (``erik.io.targets.read_targets``): the tip
-            bone's (tip link's) orientations in ``target_space``.
+            bone's (tip link's) orientations, or points to look at, in ``target_space``.
         out: USD animation to write, one time code per (posture, target), onto the
             library's own rig (None: no USD output).
         out_csv: Also write one CSV row per (posture, target).
@@ -286,6 +302,8 @@ def run_warp(
         skeleton, rig_file, root, tip: as ``erik.io.rig_loader.load_library``.
         target_space: "skeleton" (default) or "world" (``erik.io.rig_loader.solver_targets``).
         symmetric_endpoint: The CLI flag (None: the rig's declaration, else off).
+        look_at: For points: "from-end" (true look-at, ``erik.look_at``) or "from-root"
+            (the aim parallel to the root → point line); ``erik.jobs.look_at_targets``.
         solving: Called once the inputs are read and the solver is built; the context
             it returns spans the solves and yields an optional ``progress`` callable.
     Returns:
@@ -295,6 +313,7 @@ def run_warp(
     outputs = tuple(p for p in (out, out_csv, robot_csv) if p is not None)
     if not outputs:
         raise ErikError("nothing to write: give --out (a USD file) or a CSV output (--csv, --robot-csv)")
+    spec_of = look_at_spec(look_at)
     removed = clean_output_folders(*outputs)
     lib = load_library(library, skeleton=skeleton, rig_file=rig_file, root=root, tip=tip)
     rig = lib.rig
@@ -306,11 +325,25 @@ def run_warp(
     solver = solver_for(rig, symmetric_endpoint, threshold, posture_weight)
     hp = solver.hyperparameters
     sk = rig.skeleton
+    points = None if target_set.points is None else points_in_skeleton(rig, target_set, target_space)
     plan = WarpPlan(
-        library, sk.name, sk.n_joints, len(names), len(target_set), removed, hp.symmetric_endpoint, target_space
+        library,
+        sk.name,
+        sk.n_joints,
+        len(names),
+        len(target_set),
+        removed,
+        hp.symmetric_endpoint,
+        target_space,
+        None if points is None else look_at,
     )
+    looked: LookAtBatch | None = None
     with solving(plan) if solving is not None else nullcontext(None) as progress:
-        run = warp(solver, postures, tau, progress=progress)
+        if points is None:
+            run: WarpRun | LookAtBatch = warp(solver, postures, tau, progress=progress)
+        else:
+            run = looked = look_at_batch(solver, spec_of(rig), postures, points[0], points[1], progress=progress)
+            tip_q = rig.tip_orientation(looked.targets_wxyz)  # (P, T, 4): each solve aimed with its own
     write_outputs(
         out,
         out_csv,
@@ -324,6 +357,7 @@ def run_warp(
         rig=lib.usd_rig_for_output() if out is not None else None,
         robot_csv=robot_csv,
         zero_rig=rig,
+        extra_frame_data=None if looked is None else looked_frame_data(looked),
     )
     b = run.result
     return WarpSummary(
@@ -335,7 +369,17 @@ def run_warp(
         threshold=hp.threshold,
         error_aggravation=hp.error_aggravation,
         solve_seconds=run.seconds,
-        threads=run.threads,
+        threads=run.threads if isinstance(run, WarpRun) else 1,  # the look-ats run one after another
         total_seconds=time.perf_counter() - t_start,
         outputs=outputs,
+        look_at_inside=0 if looked is None else looked.count(LOOK_AT_INSIDE),
+        look_at_unreachable=0 if looked is None else looked.count(LOOK_AT_UNREACHABLE),
     )
+
+
+def looked_frame_data(looked: LookAtBatch) -> dict[str, AnyArray | list[str]]:
+    """Per output frame (posture-major) of a look-at warp: ``erik:aimErrorDeg`` [deg] and ``erik:lookAtStatus``."""
+    return {
+        "erik:aimErrorDeg": np.degrees(looked.aim_error_rad).reshape(-1),
+        "erik:lookAtStatus": [str(s) for s in looked.status.reshape(-1)],
+    }
