@@ -213,3 +213,64 @@ def test_csv_keyframes_recorded_against_another_zero_are_refused(tmp_path, capsy
     for ok in ("mine.csv", "old.csv"):
         assert run("animate", tmp_path / ok, *args, "--csv", tmp_path / f"out_{ok}") == 0
         assert (tmp_path / f"out_{ok}").exists()
+
+
+def test_orientation_frames_unchanged_from_the_loop_animate_had(tmp_path):
+    """The loop animate had before the sequence API (written out here): solve with the previous
+    frame's solution, then MotionFilter from the first solution; the same numbers, bit for bit."""
+    from erik.motion_filter import MotionFilter
+
+    keys = usd.read_joint_animation(KEYS)
+    sk = usd.read_skeleton(KEYS)
+    track = read_targets(ASSETS / "targets" / "sphere.csv")
+    timed = type(track)(track.names[:6], track.wxyz[:6], np.arange(6) * 1.5, "sphere")
+    solver = erik.Solver(sk)
+    params = get_preset("Fast Smooth")
+    new = animate(solver, keys.times_s, keys.angles_rad, timed, float(RATE), params)
+    times = frame_times(0.0, 8.0, float(RATE))
+    postures = interpolate_postures(keys.times_s, keys.angles_rad, times)
+    prev = None
+    solved = []
+    for t, p in zip(times, postures, strict=True):
+        r = solver.solve(timed.at(t), p, previous=prev)
+        prev = np.array(r.angles)
+        solved.append(prev)
+    filt = MotionFilter(sk.lower, sk.upper, params, float(RATE), solved[0])
+    filtered = np.array([filt.step(s) for s in solved])
+    np.testing.assert_array_equal(new.solved_rad, np.array(solved))
+    np.testing.assert_array_equal(new.filtered_rad, filtered)
+
+
+def test_bundled_look_at_track_is_aimed_from_the_lamps_head(tmp_path, capsys):
+    """assets/targets/look_at.usda holds points: by default each frame aims through its point
+    as seen from the head (issue 14 item 4), judged with this file's FK of the lamp."""
+    sk = usd.read_skeleton(KEYS)
+    robot = tmp_path / "r.csv"
+    assert run("animate", KEYS, "-t", TRACK, "--csv", robot, "--rate", 10, "--filter", "none", "-q") == 0
+    assert "look-at from-end: 0 of 81 stopped short" in capsys.readouterr().out
+    from erik.io.robot_csv import read_robot_csv
+
+    track = read_targets(TRACK)
+    _, times, angles = read_robot_csv(robot)
+    aim_local = erik.error_function.aim_axis(sk)
+    worst = 0.0
+    for t, a in zip(times, angles, strict=True):
+        p = np.array([np.interp(t, track.times_s, track.points[:, k]) for k in range(3)])
+        q = _end_orientation(sk, a)
+        pos = np.zeros(3)
+        qq = np.array([1.0, 0.0, 0.0, 0.0])
+        for axis, seg, th in zip(np.asarray(sk.axes), np.asarray(sk.segments), a, strict=True):
+            qq = _qmul(qq, _quat_axis_angle(axis, th))
+            pos = pos + Rotation_apply(qq, seg)
+        aim = Rotation_apply(q, aim_local)
+        d = (p - pos) / np.linalg.norm(p - pos)
+        worst = max(worst, math.degrees(math.acos(min(1.0, float(aim @ d) / np.linalg.norm(aim)))))
+    print(f"bundled look_at.usda at 10 Hz, unfiltered: seen from the head max {worst:.4f}°")
+    assert worst <= 0.1
+
+
+def Rotation_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:  # noqa: N802 - reads as the rotation it is
+    """v rotated by the unit quaternion q: q (0, v) q*."""
+    w, x, y, z = q
+    conj = np.array([w, -x, -y, -z])
+    return _qmul(_qmul(q, np.concatenate([[0.0], v])), conj)[1:]

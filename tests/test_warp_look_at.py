@@ -258,3 +258,23 @@ def test_refusals_one_line(lamp, tmp_path, capsys):
     solver = erik.Solver(lamp.skeleton)
     with pytest.raises(erik.ErikError, match=r"^q.csv: look-at needs points to look at \(columns point_x"):
         animate(solver, [0.0], np.zeros((1, 6)), q, 10.0, None, look_at=look_at_spec("from-end")(lamp))
+
+
+def test_world_points_and_up_directions_come_into_the_skeletons_space(lamp):
+    """--target-space world: p_skel = W⁻¹ (p − c) / s, an up direction by W⁻¹ alone (maths here: scipy)."""
+    import dataclasses
+
+    from erik.rig_model import RigFrame
+
+    w = Rotation.from_rotvec([0.3, -0.8, 0.5])
+    c, s = np.array([1.0, -2.0, 0.5]), 1.5
+    rig = dataclasses.replace(lamp, frame=RigFrame(np.roll(w.as_quat(), 1), c, s))
+    world = np.array([[0.3, 1.2, -0.4], [2.0, 0.1, 0.7]])
+    up = np.array([[0.0, 0.0, 1.0], [1.0, 1.0, 0.0]])
+    ts = TargetSet.from_points(("a", "b"), world, [0.0, 1.0], "w.csv", up=up)
+    pts, ups = points_in_skeleton(rig, ts, "world")
+    np.testing.assert_allclose(pts, w.inv().apply(world - c) / s, atol=1e-12)
+    np.testing.assert_allclose(ups, w.inv().apply(up / np.linalg.norm(up, axis=1)[:, None]), atol=1e-12)
+    same, none = points_in_skeleton(rig, TargetSet.from_points(("a", "b"), world, [0.0, 1.0]), "skeleton")
+    np.testing.assert_array_equal(same, world)
+    assert none is None
