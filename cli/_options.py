@@ -14,7 +14,7 @@ import click
 from erik._jit import JIT_ENABLED
 from erik.io.formats import USD_WRITE_SUFFIXES, describe
 from erik.io.rig_loader import TARGET_SPACES
-from erik.jobs.look_at_targets import LOOK_AT_FROM_END, LOOK_AT_MODES
+from erik.jobs.look_at_targets import LOOK_AT_MODES
 from erik.jobs.outputs import interruptible as interruptible
 from erik.jobs.outputs import wrote as wrote
 
@@ -121,11 +121,11 @@ def look_at_option() -> Callable[[F], F]:
         "--look-at",
         "look_at",
         type=click.Choice(LOOK_AT_MODES),
-        default=LOOK_AT_FROM_END,
-        show_default=True,
+        default=None,
         help=(
-            "For targets given as points (point_x,point_y,point_z): from-end aims the end-point through the "
-            "point as seen from the end-point itself; from-root aims parallel to the root → point line."
+            "For targets given as points (point_x,point_y,point_z, a USD lookAt track): from-end (the default) "
+            "aims the end-point through the point as seen from the end-point itself; from-root aims parallel "
+            "to the root → point line."
         ),
     )
 

@@ -123,7 +123,7 @@ def animate(
     tip: str | None,
     target_space: str,
     symmetric_endpoint: bool | None,
-    look_at: str,
+    look_at: str | None,
     degrees: bool,
     rate_hz: float,
     filter_name: str,

@@ -102,7 +102,7 @@ def warp(
     tip: str | None,
     target_space: str,
     symmetric_endpoint: bool | None,
-    look_at: str,
+    look_at: str | None,
     degrees: bool,
     only: tuple[str, ...],
     threads: int | None,

@@ -247,6 +247,14 @@ def test_refusals_one_line(lamp, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("erik: error: ") and "animate needs a target track with times" in err[-1]
     assert not (tmp_path / "o.usda").exists()
+    yaw = ASSETS / "targets" / "yaw_sweep.csv"  # orientations: --look-at would do nothing
+    assert run("warp", LIB, "-t", yaw, "-o", tmp_path / "o.usda", "--look-at", "from-root") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == (
+        f"erik: error: {yaw}: --look-at is for targets given as points (point_x,point_y,point_z or a USD "
+        "lookAt track); this file gives orientations"
+    )
+    assert not (tmp_path / "o.usda").exists()
     with pytest.raises(erik.ErikError, match=r"^--look-at must be from-end or from-root, got 'sideways'$"):
         look_at_spec("sideways")
     q = TargetSet(("a", "b"), np.array([[1.0, 0, 0, 0]] * 2), np.array([0.0, 1.0]), "q.csv")

@@ -35,7 +35,7 @@ from .animate_frames import animation_span as animation_span
 from .animate_frames import filter_params as filter_params
 from .animate_frames import frame_times as frame_times
 from .animate_frames import interpolate_postures as interpolate_postures
-from .look_at_targets import LOOK_AT_FROM_END, look_at_spec, points_in_skeleton
+from .look_at_targets import LOOK_AT_FROM_END, look_at_mode, look_at_spec, points_in_skeleton
 from .outputs import write_animate_outputs as write_outputs
 from .warp import Progress, solver_for
 
@@ -316,7 +316,7 @@ def run_animate(
     tip: str | None = None,
     target_space: str = "skeleton",
     symmetric_endpoint: bool | None = None,
-    look_at: str = LOOK_AT_FROM_END,
+    look_at: str | None = None,
     solving: Callable[[AnimatePlan], AbstractContextManager[Progress | None]] | None = None,
 ) -> AnimateSummary:
     """``erik animate``: keyframes along a target track → filtered USD animation (+ CSVs).
@@ -338,8 +338,8 @@ def run_animate(
         target_space: "skeleton" (default) or "world" (``erik.io.rig_loader.solver_targets``;
             points: ``RigFrame.point_to_skeleton``).
         symmetric_endpoint: The CLI flag (None: the rig's declaration, else off).
-        look_at: For points: "from-end" (true look-at, ``erik.look_at``) or "from-root"
-            (the aim parallel to the root → point line).
+        look_at: For points: "from-end" (true look-at, ``erik.look_at``; None: this) or
+            "from-root" (the aim parallel to the root → point line); refused for orientations.
         solving: Called once the inputs are read and the solver is built; the context
             it returns spans the solves and yields an optional ``progress`` callable.
     Returns:
@@ -350,7 +350,7 @@ def run_animate(
     outputs = tuple(p for p in (out, out_csv, frames_csv) if p is not None)
     if not outputs:
         raise ErikError("nothing to write: give --out (a USD file) or a CSV output (--csv)")
-    spec_of = look_at_spec(look_at)
+    look_at_spec(LOOK_AT_FROM_END if look_at is None else look_at)  # the mode checked before any reading
     removed = clean_output_folders(*outputs)
     keys = load_library(keyframes, skeleton=skeleton, rig_file=rig_file, root=root, tip=tip, timed=True)
     assert keys.times_s is not None
@@ -360,12 +360,13 @@ def run_animate(
     # τ = W⁻¹ q · M⁻¹ commutes with the slerp between samples (docs/own-rig.md, "Frames")
     tau = solver_targets(rig, given.wxyz, target_space)
     spec = None
-    if given.points is None:
+    mode = look_at_mode(look_at, given)
+    if mode is None:
         track = TargetSet(given.names, tau, given.times_s, given.source)
     else:
         pts, ups = points_in_skeleton(rig, given, target_space)
         track = TargetSet(given.names, tau, given.times_s, given.source, pts, ups)
-        spec = spec_of(rig)
+        spec = look_at_spec(mode)(rig)
     solver = solver_for(rig, symmetric_endpoint)
     plan = AnimatePlan(
         keyframes,
@@ -379,7 +380,7 @@ def run_animate(
         removed,
         solver.hyperparameters.symmetric_endpoint,
         target_space,
-        None if spec is None else look_at,
+        mode,
     )
     with solving(plan) if solving is not None else nullcontext(None) as progress:
         run = animate(solver, keys.times_s, keys.angles_rad, track, rate_hz, params, progress=progress, look_at=spec)

@@ -48,6 +48,22 @@ def look_at_spec(mode: str) -> Callable[[Rig], LookAtSpec]:
     return lambda rig: LookAtSpec(rig, from_root=from_root)
 
 
+def look_at_mode(mode: str | None, targets: TargetSet) -> str | None:
+    """The ``--look-at`` mode for ``targets``: None for orientations, ``mode`` (default from-end) for points.
+
+    Raises:
+        ErikError: ``--look-at`` given for a set of orientations (it would do nothing).
+    """
+    if targets.points is None:
+        if mode is not None:
+            raise ErikError(
+                f"{targets.source or 'targets'}: --look-at is for targets given as points "
+                "(point_x,point_y,point_z or a USD lookAt track); this file gives orientations"
+            )
+        return None
+    return LOOK_AT_FROM_END if mode is None else mode
+
+
 def points_in_skeleton(rig: Rig, targets: TargetSet, target_space: str) -> tuple[FloatArray, FloatArray | None]:
     """The set's points, shape (T, 3), and up directions, (T, 3) or None, in the skeleton's space.
 
@@ -188,6 +204,7 @@ __all__ = [
     "LOOK_AT_STATUSES",
     "LookAtBatch",
     "look_at_batch",
+    "look_at_mode",
     "look_at_spec",
     "points_in_skeleton",
 ]

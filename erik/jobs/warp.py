@@ -26,7 +26,14 @@ from ..io.warp_csv import write_warp_csv as write_warp_csv
 from ..result import BatchResult
 from ..rig_model import Rig
 from ..solver import Solver
-from .look_at_targets import LOOK_AT_FROM_END, LOOK_AT_INSIDE, LOOK_AT_UNREACHABLE, LookAtBatch, look_at_batch
+from .look_at_targets import (
+    LOOK_AT_FROM_END,
+    LOOK_AT_INSIDE,
+    LOOK_AT_UNREACHABLE,
+    LookAtBatch,
+    look_at_batch,
+    look_at_mode,
+)
 from .look_at_targets import look_at_spec as look_at_spec
 from .look_at_targets import points_in_skeleton as points_in_skeleton
 from .outputs import DEFAULT_FPS as DEFAULT_FPS
@@ -280,7 +287,7 @@ def run_warp(
     tip: str | None = None,
     target_space: str = "skeleton",
     symmetric_endpoint: bool | None = None,
-    look_at: str = LOOK_AT_FROM_END,
+    look_at: str | None = None,
     solving: Callable[[WarpPlan], AbstractContextManager[Progress | None]] | None = None,
 ) -> WarpSummary:
     """``erik warp``: read a posture library and a target set, solve P × T, write USD / CSV / robot CSV.
@@ -302,8 +309,9 @@ def run_warp(
         skeleton, rig_file, root, tip: as ``erik.io.rig_loader.load_library``.
         target_space: "skeleton" (default) or "world" (``erik.io.rig_loader.solver_targets``).
         symmetric_endpoint: The CLI flag (None: the rig's declaration, else off).
-        look_at: For points: "from-end" (true look-at, ``erik.look_at``) or "from-root"
-            (the aim parallel to the root → point line); ``erik.jobs.look_at_targets``.
+        look_at: For points: "from-end" (true look-at, ``erik.look_at``; None: this) or
+            "from-root" (the aim parallel to the root → point line), ``erik.jobs.look_at_targets``;
+            refused for orientations.
         solving: Called once the inputs are read and the solver is built; the context
             it returns spans the solves and yields an optional ``progress`` callable.
     Returns:
@@ -313,7 +321,7 @@ def run_warp(
     outputs = tuple(p for p in (out, out_csv, robot_csv) if p is not None)
     if not outputs:
         raise ErikError("nothing to write: give --out (a USD file) or a CSV output (--csv, --robot-csv)")
-    spec_of = look_at_spec(look_at)
+    look_at_spec(LOOK_AT_FROM_END if look_at is None else look_at)  # the mode checked before any reading
     removed = clean_output_folders(*outputs)
     lib = load_library(library, skeleton=skeleton, rig_file=rig_file, root=root, tip=tip)
     rig = lib.rig
@@ -325,7 +333,8 @@ def run_warp(
     solver = solver_for(rig, symmetric_endpoint, threshold, posture_weight)
     hp = solver.hyperparameters
     sk = rig.skeleton
-    points = None if target_set.points is None else points_in_skeleton(rig, target_set, target_space)
+    mode = look_at_mode(look_at, target_set)
+    points = None if mode is None else points_in_skeleton(rig, target_set, target_space)
     plan = WarpPlan(
         library,
         sk.name,
@@ -335,14 +344,16 @@ def run_warp(
         removed,
         hp.symmetric_endpoint,
         target_space,
-        None if points is None else look_at,
+        mode,
     )
     looked: LookAtBatch | None = None
     with solving(plan) if solving is not None else nullcontext(None) as progress:
         if points is None:
             run: WarpRun | LookAtBatch = warp(solver, postures, tau, progress=progress)
         else:
-            run = looked = look_at_batch(solver, spec_of(rig), postures, points[0], points[1], progress=progress)
+            assert mode is not None
+            spec = look_at_spec(mode)(rig)
+            run = looked = look_at_batch(solver, spec, postures, points[0], points[1], progress=progress)
             tip_q = rig.tip_orientation(looked.targets_wxyz)  # (P, T, 4): each solve aimed with its own
     write_outputs(
         out,
