@@ -39,12 +39,15 @@ import time
 
 import numpy as np
 
+# erik first: it points numba's cache at the folder of today's kernels, which works only
+# before numba is imported (benchmarks/oracle.py imports numba; imported first, a stale
+# cached kernel of an older erik could run)
+import erik  # noqa: I001
+from erik._jit import set_num_threads
+from erik.random_rig import random_rig
+
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import oracle as orc  # noqa: E402  (benchmarks/oracle.py, own FK and error maths)
-
-import erik  # noqa: E402
-from erik._jit import set_num_threads  # noqa: E402
-from erik.random_rig import random_rig  # noqa: E402
 
 JUMP = 20.0  # [deg] a jump
 FORCE_SLACK = 0.01  # a nearby solution this much above the cold solve still makes a jump unforced

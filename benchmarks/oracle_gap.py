@@ -33,6 +33,10 @@ from typing import Any
 
 import numpy as np
 
+# erik before oracle (which imports numba): erik points numba's cache at the folder of
+# today's kernels only when it comes first (else a stale cached kernel could run)
+import erik as _erik_first  # noqa: E402, F401
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import oracle as orc  # noqa: E402  (benchmarks/oracle.py, beside this file)

@@ -249,13 +249,16 @@ def erik_solve(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_prev: 
     tau = (tg[0], tg[1], tg[2], tg[3])
     if prm.refine and has_prev:
         # continuity (docs/erik-algorithm.md, "Continuity"): the previous solution,
-        # refined, first; within the threshold it is kept without running the pipeline
+        # refined, first (candidate 0); where a cold solve would stop looking (within
+        # the rescue's level, or the threshold without rescue) it is kept without the
+        # pipeline; otherwise the pipeline, its best refined when it lies elsewhere
+        # (``refine_and_rescue``), the rescue, and the rule
         _start(chain, prm, s, True)
-        if refine_previous(chain, prm, s, tau) <= prm.threshold:
+        if refine_previous(chain, prm, s, tau) <= (prm.rescue_level if prm.rescue else prm.threshold):
             code = CODE_CONVERGED
         else:
             code = erik_pipeline(chain, lut, prm, s, True)
-            s.state[ST_CANDIDATES] = 1.0  # candidate 0: the refined previous solution
+            s.state[ST_CANDIDATES] = 1.0
             refine_and_rescue(chain, prm, s, tau, True)
         continuity_select(chain, prm, s, tau)
         if s.state[0] <= prm.threshold:

@@ -397,10 +397,9 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
 
     With a previous solution (``refine_previous`` ran before the pipeline: candidate 0),
     the pipeline's best joins the candidates as it is, the better of it and candidate 0
-    is the best so far, and the pipeline's best is refined only when it is not already
-    worse than candidate 0 by more than the tie tolerance and lies farther than
-    ``SAME_BASIN`` from it (mostly one refinement per tracking frame); every refined
-    seed is a candidate of the continuity rule."""
+    is the best so far, and the pipeline's best is refined only when it lies farther
+    than ``SAME_BASIN`` from candidate 0 (mostly one refinement per tracking frame);
+    every refined seed is a candidate of the continuity rule."""
     n = s.th.shape[0]
     if has_prev:
         e_pipe = s.state[0]
@@ -413,7 +412,7 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
         far = 0.0
         for k in range(n):
             far = max(far, abs(s.pth[k] - s.cand[0, k]))
-        if e_pipe < e_prev + prm.tie and far > SAME_BASIN:
+        if far > SAME_BASIN:
             s.th[:] = s.pth[:]
             fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
             _refine_keep(chain, prm, tau, s, has_prev)
