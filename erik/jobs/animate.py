@@ -31,6 +31,7 @@ from ..motion_filter import DEFAULT_RATE_HZ as DEFAULT_RATE_HZ
 from ..sequence import FilterSpec, LookAtSpec, SequenceResult, Stepper
 from ..sequence_types import collect
 from ..solver import Solver
+from .animate_frames import TimedSolver
 from .animate_frames import animation_span as animation_span
 from .animate_frames import filter_params as filter_params
 from .animate_frames import frame_times as frame_times
@@ -57,9 +58,10 @@ class AnimateRun:
         filtered_rad: Motion-filter output [rad], shape (F, n) (the animation written).
         error, orientation_error, posture_error: Errors of the solutions, shape (F,).
         converged: shape (F,), bool (of the solutions, before the filter).
-        solve_seconds: Wall-clock time of the frame loop (solves, filter steps and the
-            filtered poses' errors: one ``Stepper.step`` per frame) [s].
-        filter_seconds: 0.0: the filter runs inside the frame loop (kept for callers).
+        solve_seconds: Wall-clock time of the solves alone (every ``solve`` call of the
+            frame loop; for points, every look-at's solves) [s].
+        filter_seconds: The rest of the frame loop [s]: the filter steps, the filtered
+            poses' errors (the filter's report) and, for points, the look-at's own work.
         rate_hz: Output rate.
         params: The filter parameters used (None: no filter).
         literal_orientation_error, half_turn_used: Per frame, shape (F,): the orientation
@@ -259,7 +261,8 @@ def animate(
     F = len(times)
     # load / compile the kernel outside the timing (both the cold and the warm-start path)
     solver.solve(tq[0], postures[0], previous=np.array(solver.solve(tq[0], postures[0]).angles))
-    stepper = Stepper(solver, None if params is None else FilterSpec(params, float(rate_hz)), look_at=look_at)
+    timed = TimedSolver(solver)
+    stepper = Stepper(timed, None if params is None else FilterSpec(params, float(rate_hz)), look_at=look_at)
     step = max(1, F // 100)
     frames = []
     t0 = time.perf_counter()
@@ -270,7 +273,7 @@ def animate(
             frames.append(stepper.step_point(pts[i], postures[i], None if ups is None else ups[i]))
         if progress is not None and (i + 1) % step == 0:
             progress(step)
-    solve_s = time.perf_counter() - t0
+    loop_s = time.perf_counter() - t0
     if progress is not None and F % step:
         progress(F % step)
     seq = collect(frames, solver.skeleton.n_joints, solver.hyperparameters.threshold)
@@ -287,8 +290,8 @@ def animate(
         seq.orientation_error,
         seq.posture_error,
         seq.converged,
-        solve_s,
-        0.0,
+        timed.seconds,
+        loop_s - timed.seconds,
         float(rate_hz),
         params,
         literal if reported else None,

@@ -1,4 +1,4 @@
-"""The frames of ``erik animate``: the output times, the interpolated keyframe postures, the filter's parameters.
+"""The frames of ``erik animate``: output times, interpolated keyframe postures, the filter's parameters, timed solves.
 
 Split from ``erik.jobs.animate`` (which re-exports every name here) for the module size;
 docs/warp.md describes the command. Times [s], rates [Hz], angles [rad] (the filter's
@@ -8,12 +8,15 @@ overrides in degrees: they come from the command line).
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
 from .._types import ArrayLike, FloatArray
 from ..errors import ErikError
 from ..motion_filter import FilterParams, get_preset
+from ..result import BatchResult, Result
+from ..solver import Solver
 
 
 def filter_params(
@@ -65,3 +68,25 @@ def interpolate_postures(key_times_s: ArrayLike, key_angles_rad: ArrayLike, time
     ka = np.asarray(key_angles_rad, dtype=np.float64)
     t = np.asarray(times_s, dtype=np.float64)
     return np.stack([np.interp(t, kt, ka[:, k]) for k in range(ka.shape[1])], axis=1)
+
+
+class TimedSolver:
+    """``solver`` with its ``solve`` calls timed (``seconds``): the frame loop's solves alone,
+    apart from the filter steps and the filtered poses' errors (``erik.interface.IKSolver``)."""
+
+    def __init__(self, solver: Solver) -> None:
+        self._solver = solver
+        self.name = "erik"
+        self.skeleton = solver.skeleton
+        self.hyperparameters = solver.hyperparameters
+        self.seconds = 0.0
+
+    def solve(self, target_wxyz: ArrayLike, posture_angles: ArrayLike, previous: ArrayLike | None = None) -> Result:
+        t0 = time.perf_counter()
+        try:
+            return self._solver.solve(target_wxyz, posture_angles, previous=previous)
+        finally:
+            self.seconds += time.perf_counter() - t0
+
+    def solve_batch(self, postures: ArrayLike, targets: ArrayLike) -> BatchResult:
+        return self._solver.solve_batch(postures, targets)
