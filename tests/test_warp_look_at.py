@@ -286,3 +286,34 @@ def test_world_points_and_up_directions_come_into_the_skeletons_space(lamp):
     same, none = points_in_skeleton(rig, TargetSet.from_points(("a", "b"), world, [0.0, 1.0]), "skeleton")
     np.testing.assert_array_equal(same, world)
     assert none is None
+
+
+def test_up_directions_turn_the_roll(lamp, tmp_path, capsys):
+    """With up_x,up_y,up_z (and the symmetric end-point off, so the roll counts) the lamp's +Z
+    (its up axis, tip-local) turns toward the up direction about the aim (FK here)."""
+    p = np.array([0.6, 1.0, 0.8])
+    targets = tmp_path / "up.csv"
+    targets.write_text(
+        "name,point_x,point_y,point_z,up_x,up_y,up_z\n"
+        + "".join(f"{n},0.6,1.0,0.8,{u}\n" for n, u in (("a", "0,1,0"), ("b", "1,0,0")))
+    )
+    out = tmp_path / "o.csv"
+    assert run("warp", LIB, "-t", targets, "--csv", out, "--posture", "curious", "--no-symmetric-endpoint", "-q") == 0
+    capsys.readouterr()
+    ups = []
+    for (_, a), want in zip(rows_angles(out, lamp.names), ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0]), strict=True):
+        R = np.eye(3)
+        tip = np.zeros(3)
+        for k in range(lamp.n_joints):
+            tip = tip + R @ np.asarray(lamp.rest_translations[k])
+            spin = Rotation.from_rotvec(np.asarray(lamp.local_axes[k]) * a[k]).as_matrix()
+            R = R @ _mat(lamp.rest_rotations[k]) @ spin
+        tip = tip + R @ np.asarray(lamp.end_segment)
+        d = (p - tip) / np.linalg.norm(p - tip)
+        assert seen_from_tip_deg(lamp, a, p) <= 0.1
+        have = R @ np.array([0.0, 0.0, 1.0])
+        have, w = have - (have @ d) * d, np.array(want) - (np.array(want) @ d) * d
+        ups.append(have / np.linalg.norm(have))
+        off = math.degrees(math.acos(np.clip(ups[-1] @ (w / np.linalg.norm(w)), -1.0, 1.0)))
+        assert off <= 3.0, off
+    assert abs(float(ups[0] @ ups[1])) < 0.5  # two up directions, two rolls
