@@ -70,6 +70,10 @@ def test_csv_has_one_row_per_result_with_documented_columns(warped, tmp_path):
         "orientation_error",
         "posture_error",
         "converged",
+        "orientation_error_deg",
+        "literal_orientation_error",
+        "literal_orientation_error_deg",
+        "half_turn_used",
     ]
     targets = read_targets(YAW)
     assert len(data) == len(names) * len(targets)

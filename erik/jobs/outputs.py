@@ -228,7 +228,7 @@ def write_warp_outputs(
             )
         if out_csv is not None:
             tmp_csv = stack.enter_context(atomic_path(out_csv))
-            write_warp_csv(tmp_csv, skeleton, posture_names, target_names, run, degrees)
+            write_warp_csv(tmp_csv, skeleton, posture_names, target_names, run, degrees, extra_columns=True)
         if robot_csv is not None:
             tmp_robot = stack.enter_context(atomic_path(robot_csv))
             angles = run.result.angles.reshape(-1, skeleton.n_joints)
