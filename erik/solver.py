@@ -141,8 +141,12 @@ class Solver:
                 (normalised like ``solve_batch`` does, ``erik.inputs.unit_rows``).
             posture_angles: Target posture Ψ [rad], shape (n_joints,); may lie outside
                 the limits (an animator's pose).
-            previous: Optional previous solution [rad], shape (n_joints,) (a warm start:
-                it is scored first and kept if nothing better is found).
+            previous: Optional previous solution [rad], shape (n_joints,), e.g. the last
+                frame's. With ``posture_refinement`` (the default) the continuity rule
+                applies (docs/erik-algorithm.md, "Continuity"): it is refined first, and
+                of the solutions within ``continuity_tolerance`` of the best the one
+                nearest it wins. In paper mode it is the paper's warm start (scored
+                first, kept if nothing better is found).
         Returns:
             Result; ``angles`` lie inside every joint's limits.
         Raises:
