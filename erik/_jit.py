@@ -21,6 +21,7 @@ import hashlib
 import importlib
 import os
 import pathlib
+import sys
 from collections.abc import Callable
 from types import ModuleType
 from typing import Any, TypeVar, overload
@@ -66,6 +67,11 @@ if USER_CACHE_DIR is None and os.environ.get("NUMBA_DISABLE_JIT", "0") != "1":
     _folder = _cache_dir(kernel_digest())
     if _folder is not None:  # else numba's own default (next to each source file)
         os.environ["NUMBA_CACHE_DIR"] = _folder
+        # numba imported before erik (a benchmark, a notebook) read its configuration
+        # already: make it read the folder now, before any erik kernel is decorated, or
+        # the kernels would be cached next to their sources and a stale one could run.
+        if "numba" in sys.modules:
+            sys.modules["numba"].core.config.reload_config()
 
 try:  # pragma: no cover - exercised by whichever environment runs the tests
     _numba: ModuleType | None = importlib.import_module("numba")

@@ -46,3 +46,26 @@ def test_numba_caches_in_the_folder_of_this_kernel_version():
     else:
         assert pathlib.Path(numba.config.CACHE_DIR).name == f"numba-{_jit.kernel_digest()}"
         assert os.environ["NUMBA_CACHE_DIR"] == numba.config.CACHE_DIR  # inherited by workers
+
+
+@pytest.mark.skipif(not _jit.JIT_ENABLED, reason="numba is not installed")
+def test_numba_imported_before_erik_still_caches_in_the_folder_of_this_kernel_version():
+    # a benchmark or a notebook that imports numba first: its configuration is already
+    # read, so erik must make it re-read the folder before any erik kernel is decorated
+    import subprocess
+    import sys
+
+    code = (
+        "import numba, os\n"
+        "import erik._jit as j\n"
+        "print(numba.config.CACHE_DIR, os.path.join(j.__file__))\n"
+        "import erik\n"
+        "from erik._erik_pipeline import erik_solve\n"
+        "print(erik_solve._cache._cache_path)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    first, second = out.stdout.splitlines()[:2]
+    folder = f"numba-{_jit.kernel_digest()}"
+    assert pathlib.Path(first.split()[0]).name == folder
+    assert folder in second  # the kernel's cache index lives there, not next to its source
