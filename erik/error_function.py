@@ -17,12 +17,23 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import njit
-from ._types import ArrayLike, FloatArray, IntArray
+from ._types import ArrayLike, BoolArray, FloatArray, IntArray
 from .errors import SolverError
 from .hyperparameters import Hyperparameters
 from .inputs import check_target
 from .kinematics import forward_kinematics
-from .rotations import Quat, Vec3, qaa, qdist, qmul, qrot
+from .rotations import (
+    Quat,
+    Vec3,
+    qaa,
+    qdist,
+    qmul,
+    qrot,
+    quat_distance,
+    quat_from_axis_angle,
+    quat_multiply,
+    quat_rotate,
+)
 from .skeleton import Skeleton, effective_segment_directions
 
 
@@ -189,3 +200,36 @@ def score(
         counted_joints(skeleton), root_direction(skeleton), float(alpha), sol.positions, post.positions
     )
     return ErrorTerms(w_o * eo + w_p * ep, float(eo), float(ep))
+
+
+def literal_orientation(
+    skeleton: Skeleton, angles_rad: ArrayLike, targets_wxyz: ArrayLike, symmetric: bool
+) -> tuple[FloatArray, BoolArray]:
+    """The literal orientation error and whether the §3.9 half turn is the closer end-point.
+
+    For any solver's answers (the classic solvers report these like ERIK does):
+    ``Z(τ, Ω_EE)`` against the target as given (Algorithm 5 without SymmetricEndpoint),
+    and, with ``symmetric``, whether ``QAA(Ω_EE·aim, π)·Ω_EE`` is nearer the target.
+
+    Args:
+        skeleton: The chain (``RA_k``, the aim of ``aim_axis``).
+        angles_rad: Solutions [rad], shape (..., n).
+        targets_wxyz: Unit targets (w, x, y, z), shape (..., 4) (broadcast against the angles).
+        symmetric: The solver's SymmetricEndpoint switch.
+    Returns:
+        ``(literal (...,), half_turn_used (...,) bool)``.
+    """
+    th = np.asarray(angles_rad, dtype=np.float64)
+    om = np.zeros(th.shape[:-1] + (4,))
+    om[..., 0] = 1.0
+    for k in range(skeleton.n_joints):  # Ω = Π_k QAA(RA_k, θ_k) (docs/conventions.md §1)
+        om = quat_multiply(om, quat_from_axis_angle(skeleton.axes[k], th[..., k], unit_axis=True))
+    tau = np.asarray(targets_wxyz, dtype=np.float64)
+    tau = tau / np.linalg.norm(tau, axis=-1, keepdims=True)
+    literal = quat_distance(tau, om)
+    if not symmetric:
+        return literal, np.zeros(literal.shape, dtype=bool)
+    v = quat_rotate(om, aim_axis(skeleton))  # the aim in the world: QAA(v, π) = (0, v)
+    half = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], axis=-1)
+    used: BoolArray = quat_distance(tau, quat_multiply(half, om)) < literal
+    return literal, used

@@ -31,7 +31,7 @@ import numpy as np
 
 from .._jit import get_num_threads
 from .._types import ArrayLike, FloatArray, IntArray
-from ..error_function import aim_axis, counted_joints, orientation_error_kernel, root_direction
+from ..error_function import aim_axis, counted_joints, literal_orientation, orientation_error_kernel, root_direction
 from ..errors import SolverError, TargetError
 from ..hyperparameters import Hyperparameters
 from ..inputs import batch_inputs, check_target
@@ -205,9 +205,9 @@ class ClassicSolver:
         out = np.empty_like(p)
         errs = np.empty(3)
         st, it = registry_solve(*self._geometry(), fp, ip, t, p, prev, has, out, errs)
-        return self._registry_result(out, errs, int(st), int(it))
+        return self._registry_result(out, errs, int(st), int(it), t)
 
-    def _registry_result(self, out: FloatArray, errs: FloatArray, st: int, it: int) -> Result:
+    def _registry_result(self, out: FloatArray, errs: FloatArray, st: int, it: int, target: FloatArray) -> Result:
         ok = bool(errs[0] <= self.hyperparameters.threshold)
         status = STATUSES[st]
         if ok:
@@ -217,7 +217,8 @@ class ClassicSolver:
             # threshold (its posture is off): it cannot improve further
             status = STATUS_STUCK
         out = np.clip(out, self.skeleton.lower, self.skeleton.upper)
-        return Result(out, float(errs[0]), float(errs[1]), float(errs[2]), it, ok, status)
+        lit, used = literal_orientation(self.skeleton, out, target, bool(self.hyperparameters.symmetric_endpoint))
+        return Result(out, float(errs[0]), float(errs[1]), float(errs[2]), it, ok, status, float(lit), bool(used))
 
     def solve_batch(self, postures: ArrayLike, targets: ArrayLike) -> BatchResult:
         """Every posture × every target, spread over numba's threads.
@@ -244,7 +245,11 @@ class ClassicSolver:
         st = status.astype(np.int8)
         st[conv] = STATUSES.index(STATUS_CONVERGED)
         st[(~conv) & (status == STATUSES.index(STATUS_CONVERGED))] = STATUSES.index(STATUS_STUCK)
-        return BatchResult(angles, errs[..., 0].copy(), errs[..., 1].copy(), errs[..., 2].copy(), iters, conv, st, secs)
+        lit, used = literal_orientation(
+            self.skeleton, angles, T[None, :, :], bool(self.hyperparameters.symmetric_endpoint)
+        )
+        e0, e1, e2 = (errs[..., i].copy() for i in range(3))
+        return BatchResult(angles, e0, e1, e2, iters, conv, st, secs, lit, used)
 
     def _task(self, task: int, goal4: FloatArray, initial_angles: ArrayLike) -> TaskResult:
         """One single-task solve; ``goal4`` (4,) is the point, quaternion or direction."""
