@@ -11,6 +11,8 @@ spaces that the jobs apply to a loaded rig live here too.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 import pathlib
 from dataclasses import dataclass
@@ -22,6 +24,7 @@ from .._types import ArrayLike, FloatArray
 from ..errors import ErikError, FileFormatError
 from ..rig_draft import RigDraft
 from ..rig_model import Rig
+from ..rotations import quat_multiply
 from .formats import CSV_SUFFIXES, URDF_SUFFIXES, USD_READ_SUFFIXES, is_urdf, suffix_of
 from .rig_file import RigFile, read_rig_file
 from .target_set import TargetSet
@@ -34,6 +37,8 @@ TARGET_SPACES = ("skeleton", "world")
 
 #: How many gaps a refusal lists before "…".
 _GAPS_SHOWN = 3
+#: +90° about X: a Y-up world's axes onto Z up (Y → Z), as erik.io.usd.tracks turns tracks.
+_Y_TO_Z = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -308,7 +313,16 @@ def read_targets_for(path: PathLike, rig: Rig) -> TargetSet:
         from .usd.tracks import read_targets_usd  # lazy: pxr only for USD files
 
         return read_targets_usd(pathlib.Path(path), aim=look_at_aim(rig), up_axis=rig.frame.up_axis)
-    return read_targets(pathlib.Path(path), aim=look_at_aim(rig))
+    targets = read_targets(pathlib.Path(path), aim=look_at_aim(rig))
+    if rig.frame.up_axis == "Z" and suffix_of(str(path)) in CSV_SUFFIXES:
+        from .targets_csv import csv_target_kind
+
+        if csv_target_kind(pathlib.Path(path)) == "ypr":
+            # yaw/pitch/roll are about a Y-up world's axes (yaw about up): turned onto Z up
+            # as a USD track of the other up axis is (docs/own-rig.md "Frames")
+            turned = quat_multiply(_Y_TO_Z, targets.wxyz)
+            return dataclasses.replace(targets, wxyz=turned)
+    return targets
 
 
 def solver_targets(rig: Rig, tip_wxyz: ArrayLike, target_space: str = "skeleton") -> FloatArray:

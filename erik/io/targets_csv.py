@@ -3,7 +3,9 @@
 A header line, then one row per target; lines starting with ``#`` are comments. An
 optional ``name`` and ``time_s`` [s] column, and exactly one of ``w,x,y,z``
 (quaternions), ``yaw_deg,pitch_deg,roll_deg`` (degrees, composed
-QAA(Ŷ, yaw) · QAA(X̂, pitch) · QAA(Ẑ, roll)) or ``point_x,point_y,point_z`` (points to
+QAA(Ŷ, yaw) · QAA(X̂, pitch) · QAA(Ẑ, roll), in a Y-up world where the end-point aims
+along +Y at zero — yaw turns about the up axis; for a Z-up skeleton the
+rig loader turns them onto Z up like a USD track, docs/own-rig.md "Frames") or ``point_x,point_y,point_z`` (points to
 look at, in the skeleton's frame and length unit, kept as points: ``TargetSet.points``;
 with them optional ``up_x,up_y,up_z`` up directions). Errors name the file, line and
 column; a file without a header line is told which header is expected.
@@ -99,6 +101,14 @@ def _kind(p: pathlib.Path, header: list[str], hline: int) -> str:
     if unknown:
         raise FileFormatError(p, f"line {hline} (header)", f"unknown column(s) {unknown}; known: {sorted(known)}")
     return kinds[0]
+
+
+def csv_target_kind(path: PathLike) -> str:
+    """``"quaternion"``, ``"ypr"`` or ``"points"``: which target columns a CSV's header has."""
+    p = pathlib.Path(path)
+    rows = _data_lines(p)
+    header = [h.strip().lower() for h in next(csv.reader([rows[0][1]]))]
+    return _kind(p, header, rows[0][0])
 
 
 def read_targets_csv(path: PathLike, aim: ArrayLike = Y_AXIS) -> TargetSet:
