@@ -16,6 +16,7 @@ import pathlib
 import subprocess
 import sys
 import tomllib
+import warnings
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -195,7 +196,7 @@ def test_blender_arm_warped_in_world_space_and_imported_by_blender(blender_rig, 
     pytest.importorskip("pxr")
     if subprocess.run([sys.executable, "-c", "import bpy"], capture_output=True).returncode != 0:
         pytest.skip("bpy (Blender as a Python module) is not installed")
-    from erik.io.rig_loader import load_rig
+    from erik.io.rig_loader import load_rig, read_draft
 
     info = json.loads(BLENDER_INFO.read_text())
     claw = [np.array(f[-1])[:3, :3] for f in info["world"]]
@@ -210,6 +211,9 @@ def test_blender_arm_warped_in_world_space_and_imported_by_blender(blender_rig, 
     data = _blender_import(out)
     assert data["range"] == [1, 9]
     with pytest.warns(UserWarning, match="restTransforms and bindTransforms disagree"):
+        read_draft(BLENDER_USD, root="upper", tip="claw")  # no rig file: the reader says it
+    with warnings.catch_warnings():  # the rig file was made with the bind pose as zero: no repeat
+        warnings.simplefilter("error")
         rig = load_rig(BLENDER_USD, rig_file=blender_rig).rig
     rows = list(csv.DictReader(open(out_csv)))
     worst_target = worst_fk = 0.0

@@ -15,6 +15,7 @@ import dataclasses
 import math
 import os
 import pathlib
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -160,7 +161,16 @@ def load_rig(
     if rf is not None and suffix_of(spec) in URDF_SUFFIXES + USD_READ_SUFFIXES:
         root = root if root is not None else rf.root
         tip = tip if tip is not None else rf.tip
-    draft, src = read_draft(spec, root=root, tip=tip)
+    if rf is not None and rf.zero_rule == "bind" and suffix_of(spec) in USD_READ_SUFFIXES:
+        # the rig file was made with the bind pose as zero: the reader's note that
+        # restTransforms disagree with bindTransforms (a Blender export) is known already
+        with warnings.catch_warnings():
+            from .usd import UsdRestWarning  # lazy: pxr only for USD files
+
+            warnings.simplefilter("ignore", UsdRestWarning)
+            draft, src = read_draft(spec, root=root, tip=tip)
+    else:
+        draft, src = read_draft(spec, root=root, tip=tip)
     return LoadedRig(complete_draft(draft, rf, spec), src)
 
 
