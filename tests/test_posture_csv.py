@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import math
 import pathlib
 
@@ -114,3 +115,25 @@ def test_csv_library_needs_a_skeleton(tmp_path):
         "lib.csv: a posture CSV names joints but holds no skeleton: give the skeleton with --skeleton ROBOT.urdf "
         "(or a USD skeleton); its columns are <joint>_deg or <joint>_rad (optional: name)"
     )
+
+
+def test_a_warp_csv_reads_back_as_a_library(tmp_path):
+    """erik's own warp output is a library again: posture/target names, error columns read past."""
+    from erik.cli.main import main
+    from erik.io import usd
+
+    assets = pathlib.Path(__file__).resolve().parent.parent / "assets"
+    lib = assets / "libraries" / "lamp6_expressive.usda"
+    out = tmp_path / "warped.csv"
+    args = ["warp", str(lib), "-t", str(assets / "targets" / "yaw_sweep.csv"), "--csv", str(out), "-q"]
+    assert main([*args, "--degrees"]) == 0
+    sk = usd.read_skeleton(lib)
+    names, postures = read_posture_csv(out, sk.names)
+    with open(out, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert names == [f"{r['posture']}/{r['target']}" for r in rows]
+    expect = np.radians([[float(r[f"{j}_deg"]) for j in sk.names] for r in rows])
+    np.testing.assert_allclose(postures, expect, rtol=0, atol=1e-12)
+    again = tmp_path / "again.csv"
+    rewarp = ["warp", str(out), "--skeleton", str(lib), "-t", str(assets / "targets" / "yaw_sweep.csv")]
+    assert main([*rewarp, "--csv", str(again), "-q", "--posture", names[0]]) == 0

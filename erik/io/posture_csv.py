@@ -10,7 +10,9 @@ The first non-comment line is the header. Each joint column is ``<joint>_deg`` (
 or ``<joint>_rad`` (radians), the unit chosen per column; ``<joint>`` is a joint name of
 the skeleton the library is read for (URDF joint names, USD joint names), every joint of
 the chain exactly once, in any order. An optional ``name`` column names the postures
-(default ``posture_1``, ``posture_2``, … by row). Blank lines and lines starting with
+(default ``posture_1``, ``posture_2``, … by row). erik's own warp CSV reads as a library
+too: ``posture`` names the row (``posture/target``), its error columns are read past.
+Blank lines and lines starting with
 ``#`` are ignored. Reading returns radians, columns in the skeleton's joint order.
 Errors name the file, the line and the column (1-based) and say what was expected.
 """
@@ -33,6 +35,20 @@ __all__ = ["POSTURE_UNIT_SUFFIXES", "check_library_path", "looks_like_posture_cs
 #: Column suffixes and the factor to radians.
 POSTURE_UNIT_SUFFIXES: dict[str, float] = {"_deg": math.pi / 180.0, "_rad": 1.0}
 _NAME = "name"
+#: Columns of erik's own warp CSV (erik.io.warp_csv) that are not joints: read past, so a
+#: warp's output is a library again ("posture" names the row, with its "target" after a "/").
+_WARP_COLUMNS = frozenset(
+    {
+        "error",
+        "orientation_error",
+        "posture_error",
+        "converged",
+        "orientation_error_deg",
+        "literal_orientation_error",
+        "literal_orientation_error_deg",
+        "half_turn_used",
+    }
+)
 _TARGET_COLUMNS = ({"w", "x", "y", "z"}, {"yaw_deg", "pitch_deg", "roll_deg"}, {"point_x", "point_y", "point_z"})
 
 
@@ -64,8 +80,9 @@ def _data_lines(path: str) -> list[tuple[int, list[str]]]:
 
 def _header(
     path: str, lineno: int, fields: list[str], joint_names: Sequence[str]
-) -> tuple[int, list[tuple[int, float]]]:
-    """``(name column or -1, [(joint index, factor to rad) per column])``; -1 joint index for the name column."""
+) -> tuple[int, int, list[tuple[int, float]]]:
+    """``(name column or -1, target column or -1, [(joint index, factor to rad) per column])``;
+    joint index -1 for a column that is not a joint (name, target, a warp CSV's error columns)."""
     expected = _expected(joint_names)
     if any(_is_number(f) for f in fields):  # no header column is a number: this is a data row
         raise FileFormatError(
@@ -80,13 +97,18 @@ def _header(
     index = {n: k for k, n in enumerate(joint_names)}
     seen: dict[int, int] = {}
     cols: list[tuple[int, float]] = []
-    name_col = -1
+    name_col = target_col = -1
+    warp_csv = "posture" in fields and "target" in fields and _NAME not in fields
     for col, field in enumerate(fields, start=1):
         where = f"line {lineno}, column {col}"
-        if field == _NAME:
+        if field == _NAME or (warp_csv and field == "posture"):
             if name_col >= 0:
                 raise FileFormatError(path, where, f"a second 'name' column (first: column {name_col + 1})")
             name_col = col - 1
+            cols.append((-1, 0.0))
+            continue
+        if warp_csv and (field == "target" or field in _WARP_COLUMNS):
+            target_col = col - 1 if field == "target" else target_col
             cols.append((-1, 0.0))
             continue
         suffix = next((s for s in POSTURE_UNIT_SUFFIXES if field.endswith(s)), None)
@@ -109,7 +131,7 @@ def _header(
             f"line {lineno}",
             f"no column for joint(s) {', '.join(missing)}: expected {expected}",
         )
-    return name_col, cols
+    return name_col, target_col, cols
 
 
 def read_posture_csv(path: str | os.PathLike[str], joint_names: Sequence[str]) -> tuple[list[str], FloatArray]:
@@ -138,7 +160,7 @@ def read_posture_csv(path: str | os.PathLike[str], joint_names: Sequence[str]) -
             p, "line 1", f"empty: expected a header with {_expected(names_in)}, then one row per posture"
         )
     hline, hfields = lines[0]
-    name_col, cols = _header(p, hline, hfields, names_in)
+    name_col, target_col, cols = _header(p, hline, hfields, names_in)
     header = list(hfields)
     names: list[str] = []
     rows: list[FloatArray] = []
@@ -166,6 +188,8 @@ def read_posture_csv(path: str | os.PathLike[str], joint_names: Sequence[str]) -
                 raise FileFormatError(p, f"line {lineno}, column {col}", f"{header[col - 1]}: {problem}: {field!r}")
             row[k] = value * factor
         name = fields[name_col] if name_col >= 0 and fields[name_col] else f"posture_{len(rows) + 1}"
+        if target_col >= 0:  # a warp CSV: one row per (posture, target)
+            name = f"{name}/{fields[target_col]}"
         if name in first_line:
             raise FileFormatError(
                 p,
