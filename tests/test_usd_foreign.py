@@ -481,3 +481,29 @@ def test_an_animated_skeleton_transform_is_noted_and_its_first_sample_taken(tmp_
         f"{tmp_path / 'f.usda'}: the skeleton's world transform is animated (/World/Obj); "
         "its first time sample is the frame",
     )
+
+
+def test_an_export_without_animation_is_refused_with_the_fix(tmp_path):
+    import pathlib
+
+    src = pathlib.Path(__file__).parent / "data" / "usd_foreign" / "blender_arm.usda"
+    text = src.read_text(encoding="utf-8")
+    f = tmp_path / "no_anim.usda"
+    f.write_text("\n".join(ln for ln in text.splitlines() if "skel:animationSource" not in ln), encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        src = usd.read_usd_source(f, root="upper", tip="claw")
+        n = src.draft.n_joints
+        rig = Rig(
+            src.draft.names,
+            src.draft.rest_rotations,
+            src.draft.rest_translations,
+            np.tile([1.0, 0.0, 0.0], (n, 1)),
+            np.full(n, -math.pi),
+            np.full(n, math.pi),
+            np.array([0.0, 0.1, 0.0]),
+        )
+        with pytest.raises(FileFormatError) as exc:
+            src.read_animation(rig)
+    msg = str(exc.value)
+    assert "\n" not in msg and "no bound UsdSkel.Animation" in msg and "export with Animation ticked" in msg

@@ -46,7 +46,12 @@ def find_animation(p: pathlib.Path, stage: Any, skel_prim: Any, required: bool =
     if not targets:
         if not required:
             return None
-        raise FileFormatError(p, where, "missing: the skeleton has no bound UsdSkel.Animation")
+        raise FileFormatError(
+            p,
+            where,
+            "missing: the skeleton has no bound UsdSkel.Animation (no poses to read); from Blender, export with "
+            "Animation ticked (bpy.ops.wm.usd_export(export_animation=True))",
+        )
     prim = stage.GetPrimAtPath(targets[0])
     if not prim or not prim.IsA(UsdSkel.Animation):
         raise FileFormatError(p, where, f"target {targets[0]} is not a UsdSkel.Animation")
