@@ -137,3 +137,14 @@ def test_a_warp_csv_reads_back_as_a_library(tmp_path):
     again = tmp_path / "again.csv"
     rewarp = ["warp", str(out), "--skeleton", str(lib), "-t", str(assets / "targets" / "yaw_sweep.csv")]
     assert main([*rewarp, "--csv", str(again), "-q", "--posture", names[0]]) == 0
+
+
+def test_a_target_csv_given_as_the_library_is_told_apart(tmp_path):
+    f = tmp_path / "targets.csv"
+    f.write_text("name,w,x,y,z\na,1,0,0,0\n", encoding="utf-8")
+    for skeleton in (None, "C"):
+        with pytest.raises(ParameterError) as exc:
+            check_library_path(f, skeleton)
+        msg = str(exc.value)
+        assert "\n" not in msg and "this is a target CSV (name,w,x,y,z), not a posture library" in msg
+        assert "give it with --targets" in msg

@@ -216,7 +216,19 @@ def check_library_path(path: str | os.PathLike[str], skeleton_path: str | os.Pat
         ParameterError: ``path`` is a CSV and ``skeleton_path`` is None; the message says
             what is expected (``--skeleton`` and the column format).
     """
-    if looks_like_posture_csv(path) and skeleton_path is None:
+    if not looks_like_posture_csv(path):
+        return
+    try:
+        lines = _data_lines(os.fspath(path))
+    except (OSError, FileFormatError):
+        lines = []  # the reader says what is wrong with the file itself
+    if lines and any(set(lines[0][1]) >= cols for cols in _TARGET_COLUMNS):
+        raise ParameterError(
+            f"{os.fspath(path)}: this is a target CSV ({','.join(lines[0][1])}), not a posture library: "
+            "give it with --targets; the library is a USD posture library, or a posture CSV "
+            "(<joint>_deg / <joint>_rad columns) with --skeleton"
+        )
+    if skeleton_path is None:
         raise ParameterError(
             f"{os.fspath(path)}: a posture CSV names joints but holds no skeleton: give the skeleton with "
             "--skeleton ROBOT.urdf (or a USD skeleton); its columns are <joint>_deg or <joint>_rad (optional: name)"
