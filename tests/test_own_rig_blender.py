@@ -157,6 +157,7 @@ def test_keyed_postures_read_back(exported, rig_path):
     anim = loaded.source.read_animation(loaded.rig)
     got = np.degrees(np.asarray(anim.angles_rad))
     assert got.shape == (len(KEYED_DEG), len(NAMES))
+    print(f"keyed postures read back: max {np.abs(got - np.array(KEYED_DEG)).max():.2e}°")
     assert np.abs(got - np.array(KEYED_DEG)).max() <= 0.01
 
 
@@ -191,6 +192,6 @@ def test_warp_onto_the_users_rig_and_back_into_blender(exported, rig_path):
         q_world = rig.frame.skeleton_to_world(q_skel)
         fk_err.append(_deg_between(tips[f], q_world))
         target_err.append(_deg_between(tips[f], targets_world[int(f % len(targets_world))]))
-    print(f"tip vs erik FK: max {max(fk_err):.4f}°; tip vs targets: max {max(target_err):.4f}°")
+    print(f"tip vs erik FK: max {max(fk_err):.2e}°; tip vs targets: max {max(target_err):.2e}° ({len(rows)} frames)")
     assert max(fk_err) <= 0.05
     assert max(target_err) <= 0.5
