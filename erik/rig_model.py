@@ -54,6 +54,20 @@ ZERO_RULES = ("rest", "bind", "urdf", "canonical")
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
+def up_axis_turn(from_up: str, to_up: str) -> Quat | None:
+    """The rotation that takes a ``from_up`` world onto a ``to_up`` one ("Y" / "Z"), or None when equal.
+
+    ±90° about X: Y up → Z up takes +Y to +Z (and +Z to −Y); the reverse turn undoes it.
+    Used for USD target tracks and yaw/pitch/roll targets of the other up axis (docs/own-rig.md "Frames").
+    """
+    if {from_up, to_up} - {"Y", "Z"}:
+        raise SkeletonError(f"up axes must be 'Y' or 'Z', got {from_up!r} and {to_up!r}")
+    if from_up == to_up:
+        return None
+    half = math.pi / 4 if from_up == "Y" else -math.pi / 4
+    return (math.cos(half), math.sin(half), 0.0, 0.0)
+
+
 def _ro(value: ArrayLike, shape: tuple[int, ...], what: str) -> FloatArray:
     try:
         a = np.array(value, dtype=np.float64)

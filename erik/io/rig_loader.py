@@ -12,7 +12,6 @@ spaces that the jobs apply to a loaded rig live here too.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import pathlib
 import warnings
@@ -24,7 +23,7 @@ import numpy as np
 from .._types import ArrayLike, FloatArray
 from ..errors import ErikError, FileFormatError
 from ..rig_draft import RigDraft
-from ..rig_model import Rig
+from ..rig_model import Rig, up_axis_turn
 from ..rotations import quat_multiply
 from .formats import CSV_SUFFIXES, URDF_SUFFIXES, USD_READ_SUFFIXES, is_urdf, suffix_of
 from .rig_file import RigFile, read_rig_file
@@ -38,8 +37,6 @@ TARGET_SPACES = ("skeleton", "world")
 
 #: How many gaps a refusal lists before "…".
 _GAPS_SHOWN = 3
-#: +90° about X: a Y-up world's axes onto Z up (Y → Z), as erik.io.usd.tracks turns tracks.
-_Y_TO_Z = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -324,14 +321,14 @@ def read_targets_for(path: PathLike, rig: Rig) -> TargetSet:
 
         return read_targets_usd(pathlib.Path(path), aim=look_at_aim(rig), up_axis=rig.frame.up_axis)
     targets = read_targets(pathlib.Path(path), aim=look_at_aim(rig))
-    if rig.frame.up_axis == "Z" and suffix_of(str(path)) in CSV_SUFFIXES:
+    turn = up_axis_turn("Y", rig.frame.up_axis)
+    if turn is not None and suffix_of(str(path)) in CSV_SUFFIXES:
         from .targets_csv import csv_target_kind
 
         if csv_target_kind(pathlib.Path(path)) == "ypr":
-            # yaw/pitch/roll are about a Y-up world's axes (yaw about up): turned onto Z up
-            # as a USD track of the other up axis is (docs/own-rig.md "Frames")
-            turned = quat_multiply(_Y_TO_Z, targets.wxyz)
-            return dataclasses.replace(targets, wxyz=turned)
+            # yaw/pitch/roll are about a Y-up world's axes (yaw about up): turned onto the
+            # skeleton's up axis as a USD track of the other up axis is (docs/own-rig.md "Frames")
+            return dataclasses.replace(targets, wxyz=quat_multiply(turn, targets.wxyz))
     return targets
 
 

@@ -15,7 +15,6 @@ CSV. ``up_axis=None`` reads the track as authored.
 
 from __future__ import annotations
 
-import math
 import pathlib
 from collections.abc import Sequence
 from typing import Any
@@ -25,13 +24,12 @@ from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 from ..._types import ArrayLike
 from ...errors import ErikError, FileFormatError, TargetError
+from ...rig_model import up_axis_turn
 from ...rotations import Vec3, qmul, qnormalize, qrot
 from ..target_set import Y_AXIS, TargetSet
 from .stage import PathLike, export_stage, new_stage, open_stage, quat_from_gf, quat_to_gf
 
 MODES = ("orientation", "lookAt")
-_Z_TO_Y = (math.cos(-math.pi / 4), math.sin(-math.pi / 4), 0.0, 0.0)
-_Y_TO_Z = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)
 UP_AXES = ("Y", "Z")
 
 
@@ -89,7 +87,7 @@ def read_targets_usd(
         raise FileFormatError(p, where, "its transform has no time samples (one target per time code)")
     cache = UsdGeom.XformCache()
     track_up = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
-    turn = None if up_axis is None or up_axis == track_up else (_Z_TO_Y if track_up == "Z" else _Y_TO_Z)
+    turn = None if up_axis is None else up_axis_turn(track_up, up_axis)
     rots, pts = [], []
     for tc in times:
         cache.SetTime(Usd.TimeCode(tc))
