@@ -34,7 +34,7 @@ from .rotations import (
     quat_multiply,
     quat_rotate,
 )
-from .skeleton import Skeleton, effective_segment_directions
+from .skeleton import Skeleton
 
 
 @njit
@@ -137,13 +137,13 @@ def aim_axis(skeleton: Skeleton) -> FloatArray:
     if skeleton.aim is not None:
         declared: FloatArray = np.array(skeleton.aim, dtype=np.float64)
         return declared
-    out: FloatArray = effective_segment_directions(skeleton.segments)[-1].copy()
+    out: FloatArray = skeleton.segment_directions[-1].copy()
     return out
 
 
 def root_direction(skeleton: Skeleton) -> FloatArray:
     """Unit rest direction of the root's segment, shape (3,) (Algorithm 6, line 3)."""
-    out: FloatArray = effective_segment_directions(skeleton.segments)[0].copy()
+    out: FloatArray = skeleton.segment_directions[0].copy()
     return out
 
 

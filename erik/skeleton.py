@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -171,6 +172,13 @@ class Skeleton:
     @property
     def n_joints(self) -> int:
         return len(self.joints)
+
+    @cached_property
+    def segment_directions(self) -> FloatArray:
+        """``effective_segment_directions(segments)``, shape (n, 3), computed once (read-only)."""
+        d = effective_segment_directions(self.segments)
+        d.flags.writeable = False
+        return d
 
     @property
     def names(self) -> list[str]:

@@ -76,7 +76,7 @@ class TimedSolver:
 
     def __init__(self, solver: Solver) -> None:
         self._solver = solver
-        self.name = "erik"
+        self.name = solver.name
         self.skeleton = solver.skeleton
         self.hyperparameters = solver.hyperparameters
         self.seconds = 0.0
