@@ -19,6 +19,7 @@ import sys
 
 import numpy as np
 import pytest
+from blender_session import requires_bpy, run_session
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
@@ -26,13 +27,7 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 # ----------------------------------------------------------------------------- parent
 
 
-def _bpy_available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("bpy") is not None
-
-
-pytestmark = pytest.mark.skipif(not _bpy_available(), reason="bpy (Blender as a Python module) is not installed")
+pytestmark = requires_bpy
 
 
 @pytest.fixture(scope="module")
@@ -40,16 +35,7 @@ def session(tmp_path_factory):
     out = tmp_path_factory.mktemp("blender")
     # the default zip bundles no numba: the child hides numba like a Blender without it, so
     # the core runs as plain Python there (and the session skips minutes of compilation)
-    env = dict(os.environ, NUMBA_NUM_THREADS="1", BLENDER_USER_RESOURCES=str(out / "user"))
-    proc = subprocess.run(
-        [sys.executable, __file__, str(out)], cwd=str(out), env=env, capture_output=True, text=True, timeout=600
-    )
-    report = out / "report.json"
-    if proc.returncode != 0 or not report.exists():
-        raise AssertionError(
-            f"Blender session failed (rc {proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
-        )
-    return json.loads(report.read_text())
+    return run_session(__file__, out, NUMBA_NUM_THREADS="1")[0]
 
 
 def test_zip_has_valid_manifest_and_installs(session):

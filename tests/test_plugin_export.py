@@ -21,56 +21,25 @@ import sys
 
 import numpy as np
 import pytest
+from blender_session import CHAIN, FREE, LIMITS, deg_between, requires_bpy, run_session
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-CHAIN = ["upper.arm", "fore.arm", "wrist", "hand", "claw"]
-FREE = {"upper.arm": "Y", "fore.arm": "X", "wrist": "Z", "hand": "X", "claw": "Y"}
-LIMITS = {
-    "upper.arm": (-1.2, 1.2),
-    "fore.arm": (-0.9, 1.1),
-    "wrist": (-1.0, 0.8),
-    "hand": (-1.3, 0.6),
-    "claw": (-0.7, 1.0),
-}
 KEYS = {1: [0.3, -0.4, 0.5, 0.2, -0.3], 4: [-0.5, 0.6, -0.2, 0.5, 0.4]}  # frame: angles [rad]
 POSES = {"pose_a": [0.1, 0.2, -0.3, 0.4, -0.5], "pose_b": [-0.2, 0.7, 0.1, -0.6, 0.9]}  # one action per pose
 
 
-def _bpy_available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("bpy") is not None
-
-
-pytestmark = pytest.mark.skipif(not _bpy_available(), reason="bpy (Blender as a Python module) is not installed")
+pytestmark = requires_bpy
 
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
     out = tmp_path_factory.mktemp("blender_export")
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1", BLENDER_USER_RESOURCES=str(out / "user"))
-    proc = subprocess.run(
-        [sys.executable, __file__, str(out)], cwd=str(out), env=env, capture_output=True, text=True, timeout=600
-    )
-    report = out / "report.json"
-    if proc.returncode != 0 or not report.exists():
-        raise AssertionError(
-            f"Blender session failed (rc {proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
-        )
-    data = json.loads(report.read_text())
+    data, _ = run_session(__file__, out, NUMBA_DISABLE_JIT="1")
     data["out"] = str(out)
     return data
 
 
-def _deg(q1, q2) -> float:
-    """Angle [deg] between two rotations (w, x, y, z), q and −q alike: 4 asin(|q1 ∓ q2| / 2).
-
-    (Not 2 acos(q1 · q2): near 1 that loses half the digits, 0.02° from float32 noise.)
-    """
-    a, b = np.asarray(q1, float), np.asarray(q2, float)
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    d = min(np.linalg.norm(a - b), np.linalg.norm(a + b))
-    return math.degrees(4.0 * math.asin(min(1.0, d / 2.0)))
+_deg = deg_between
 
 
 # ----------------------------------------------------------------------------- chain checks (bug 7)

@@ -21,25 +21,15 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import pathlib
 import re
-import subprocess
 import sys
 
 import numpy as np
 import pytest
+from blender_session import CHAIN, FREE, LIMITS, deg_between, requires_bpy, run_session
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-CHAIN = ["upper.arm", "fore.arm", "wrist", "hand", "claw"]
-FREE = {"upper.arm": "Y", "fore.arm": "X", "wrist": "Z", "hand": "X", "claw": "Y"}
-LIMITS = {
-    "upper.arm": (-1.2, 1.2),
-    "fore.arm": (-0.9, 1.1),
-    "wrist": (-1.0, 0.8),
-    "hand": (-1.3, 0.6),
-    "claw": (-0.7, 1.0),
-}
 F = 24  # frames 1..F
 ROLLED_FROM = 13  # frames ROLLED_FROM..F: the target is the claw's orientation rolled 180° about its +Y
 PATH_START = [0.5, 0.2, -0.3, -0.2, 0.4]  # [rad] the joint path the targets come from
@@ -50,38 +40,17 @@ SETTING_AT = 6  # a setting changes at this frame while Live is on
 THRESHOLD = 0.04  # the panel's default (erik.Hyperparameters().threshold)
 
 
-def _bpy_available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("bpy") is not None
-
-
-pytestmark = pytest.mark.skipif(not _bpy_available(), reason="bpy (Blender as a Python module) is not installed")
+pytestmark = requires_bpy
 
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
     out = tmp_path_factory.mktemp("blender_motion")
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1", BLENDER_USER_RESOURCES=str(out / "user"))
-    proc = subprocess.run(
-        [sys.executable, __file__, str(out)], cwd=str(out), env=env, capture_output=True, text=True, timeout=600
-    )
-    report = out / "report.json"
-    if proc.returncode != 0 or not report.exists():
-        raise AssertionError(
-            f"Blender session failed (rc {proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
-        )
-    data = json.loads(report.read_text())
-    data["stdout"] = proc.stdout + proc.stderr
+    data, data["stdout"] = run_session(__file__, out, NUMBA_DISABLE_JIT="1")
     return data
 
 
-def _deg(q1, q2) -> float:
-    """Angle [deg] between two rotations (w, x, y, z), q and −q alike: 4 asin(|q1 ∓ q2| / 2)."""
-    a, b = np.asarray(q1, float), np.asarray(q2, float)
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    d = min(np.linalg.norm(a - b), np.linalg.norm(a + b))
-    return math.degrees(4.0 * math.asin(min(1.0, d / 2.0)))
+_deg = deg_between
 
 
 def _rotate(q, v):
