@@ -15,6 +15,9 @@ import pathlib
 
 import numpy as np
 import pytest
+from independent_maths import end_orientation as _end_orientation
+from independent_maths import qaa as _quat_axis_angle
+from independent_maths import qmul as _qmul
 
 pytest.importorskip("pxr")
 
@@ -51,32 +54,6 @@ def _attr(path: pathlib.Path, name: str) -> np.ndarray | None:
     if hasattr(vals[0], "GetImaginary"):  # a quaternion: (w, x, y, z)
         return np.array([[q.GetReal(), *q.GetImaginary()] for q in vals])
     return np.array(vals, dtype=float)
-
-
-def _quat_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis])
-
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
-
-
-def _end_orientation(sk: erik.Skeleton, angles: np.ndarray) -> np.ndarray:
-    """The end-point's orientation: the product of the joints' axis-angle rotations (docs/conventions.md §1)."""
-    q = np.array([1.0, 0.0, 0.0, 0.0])
-    for axis, th in zip(np.asarray(sk.axes), angles, strict=True):
-        q = _qmul(q, _quat_axis_angle(axis, th))
-    return q
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,9 @@ import math
 
 import numpy as np
 import pytest
+from independent_maths import fk as _fk
+from independent_maths import qmul as _qmul
+from independent_maths import rotate as _rotate
 
 import erik
 
@@ -18,33 +21,6 @@ ALPHA = 1.2
 
 
 # --- an FK and the paper's error function of our own (docs/conventions.md §1–2) -------------
-
-
-def _qmul(a, b):
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
-
-
-def _rotate(q, v):
-    return _qmul(_qmul(q, np.r_[0.0, v]), q * np.array([1, -1, -1, -1]))[1:]
-
-
-def _fk(sk, th):
-    q = np.array([1.0, 0, 0, 0])
-    pts = [np.zeros(3)]
-    for k in range(sk.n_joints):
-        a = np.asarray(sk.axes[k]) / np.linalg.norm(sk.axes[k])
-        q = _qmul(q, np.r_[math.cos(th[k] / 2), math.sin(th[k] / 2) * a])
-        pts.append(pts[-1] + _rotate(q, sk.segments[k]))
-    return q, np.array(pts)
 
 
 def _z(tau, q):

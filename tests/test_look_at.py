@@ -13,6 +13,9 @@ import pathlib
 
 import numpy as np
 import pytest
+from independent_maths import qaa as _qaa
+from independent_maths import qmul as _qmul
+from independent_maths import rot as _rot
 
 import erik
 from erik.errors import ErikError, TargetError
@@ -21,37 +24,6 @@ from erik.random_rig import random_rig
 from erik.rig_model import Rig
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-
-
-def _qmul(a, b):
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
-
-
-def _qaa(axis, angle):
-    axis = np.asarray(axis, float) / np.linalg.norm(axis)
-    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis])
-
-
-def _rot(q, v):
-    """q v q* as a rotation matrix product (written out here)."""
-    w, x, y, z = q
-    m = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    return m @ np.asarray(v, float)
 
 
 def _skeleton_tip(sk, th):

@@ -10,36 +10,13 @@ import math
 
 import numpy as np
 import pytest
+from independent_maths import end_orientation as _end_orientation
+from independent_maths import qaa as _qaa
+from independent_maths import qmul as _qmul
 
 import erik
 from erik.motion_filter import filter_trajectory
 from erik.sequence import FilterSpec, SequenceError, Stepper, filter_report, solve_sequence
-
-
-def _qmul(a, b):
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
-
-
-def _qaa(axis, angle):
-    axis = np.asarray(axis, float) / np.linalg.norm(axis)
-    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis])
-
-
-def _end_orientation(sk, angles):
-    """Ω_{N-1} = Π_k QAA(RA_k, θ_k) (docs/conventions.md §1), written here."""
-    q = np.array([1.0, 0.0, 0.0, 0.0])
-    for k in range(sk.n_joints):
-        q = _qmul(q, _qaa(sk.axes[k], angles[k]))
-    return q
 
 
 def _track(F: int, seed: int, step_deg: float = 1.0) -> np.ndarray:

@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from independent_maths import qmul as _qmul
+from independent_maths import rot as _rot
 
 from erik.errors import ErikError, FileFormatError, TargetError
 from erik.io.targets import TargetSet, read_targets, write_targets_csv
@@ -18,18 +20,6 @@ def _write(tmp_path, text, name="t.csv"):
     p = tmp_path / name
     p.write_text(text, encoding="utf-8")
     return p
-
-
-def _rot(q, v):
-    w, x, y, z = q
-    m = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    return m @ np.asarray(v, float)
 
 
 @pytest.mark.parametrize("first", ["1,0,0,0", "0.5, 0.5, 0.5, 0.5", "10,20,30", "0,0,0,0,0"])
@@ -103,19 +93,6 @@ def test_target_set_checks_its_points():
         TargetSet(("a",), q, up=np.array([[0.0, 1.0, 0.0]]))
     with pytest.raises(ErikError, match="up direction of target 0 is zero"):
         TargetSet.from_points(("a",), [[0.0, 1.0, 0.0]], up=[[0.0, 0.0, 0.0]])
-
-
-def _qmul(a, b):
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
 
 
 def test_warp_csv_columns_keep_their_names_and_the_extra_ones_carry_degrees(tmp_path):
