@@ -35,8 +35,8 @@ from ._erik_base import (
 )
 from ._erik_ccd import avoid_joint_edge, bwcd_posture, bwcd_solution, ccd_attempt
 from ._erik_phases import backward_phase, forward_phase, safe_twist_posture
-from ._erik_refine import half_turn, refine_and_rescue, refine_previous
 from ._erik_refine_eval import fk_flat
+from ._erik_rescue import half_turn, refine_and_rescue, refine_previous
 from ._jit import njit
 from ._types import FloatArray
 from .hyperparameters import KernelParams

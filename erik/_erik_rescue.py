@@ -1,0 +1,118 @@
+"""The rescue and the continuity seed: beyond the paper, after the ERIK pipeline.
+
+``refine_and_rescue`` refines the pipeline's best solution (``erik._erik_refine``) and,
+when it is still above the rescue's level, refines more seeds: the half-turn alternative
+of each twister of the best solution (with PropagateRollUp's flips where the chain allows
+them, Algorithm 10), then the posture clamped into the limits; each after the CCD attempt
+of the NonConvCCDTrick (docs/erik-algorithm.md, "Posture refinement and rescue").
+``refine_previous`` is the continuity rule's seed (docs/erik-algorithm.md, "Continuity").
+Data layout and bundles: ``erik._erik_base``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ._erik_base import Chain, Scratch, aim_of, push_candidate, score_keep, solution_error
+from ._erik_ccd import ccd_attempt
+from ._erik_refine import SAME_BASIN, refine
+from ._erik_refine_eval import fk_flat
+from ._jit import njit
+from .hyperparameters import KernelParams
+from .joint_model import nearest_turn, safe_angle
+from .rotations import Quat, qrot
+
+
+@njit
+def _refine_keep(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
+    """Refine Θ = ``s.th`` (frames current) and keep it if it is the best so far; with a
+    previous solution also as a candidate of the continuity rule."""
+    refine(chain, prm, tau, s)
+    score_keep(chain, prm, tau, s)
+    if has_prev:
+        e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
+        push_candidate(s, s.th, e, eo, ep)
+
+
+@njit
+def half_turn(chain: Chain, s: Scratch, k: int) -> None:
+    """Θ = best with twister k turned by π (into its range), PropagateRollUp's flips."""
+    s.th[:] = s.best[:]
+    lo = chain.lim[k, 0]
+    hi = chain.lim[k, 1]
+    s.th[k] = safe_angle(lo, hi, nearest_turn(lo, hi, s.th[k] + math.pi), False)
+    if chain.flip[k, k] == 1:
+        for j in range(k + 1, s.th.shape[0]):
+            if chain.flip[k, j] == 1:
+                s.th[j] = safe_angle(chain.lim[j, 0], chain.lim[j, 1], -s.th[j], False)
+
+
+@njit
+def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> float:
+    """The continuity rule's seed: the previous solution clamped into the limits,
+    refined, kept if it is the best so far and as the first candidate (docs/erik-algorithm.md,
+    "Continuity"). Returns its combined error."""
+    n = s.th.shape[0]
+    for k in range(n):
+        s.th[k] = min(max(s.previous[k], chain.lim[k, 0]), chain.lim[k, 1])
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+    refine(chain, prm, tau, s)
+    e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
+    if e <= s.state[0]:
+        s.state[0], s.state[1], s.state[2] = e, eo, ep
+        s.best[:] = s.th[:]
+    push_candidate(s, s.th, e, eo, ep)
+    return e
+
+
+@njit
+def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, has_prev: bool) -> None:
+    """Refine the pipeline's best solution; below the threshold nothing more. Otherwise,
+    with ``prm.rescue``, refine the seeds of the module docstring and keep the best.
+
+    With a previous solution (``refine_previous`` ran before the pipeline: candidate 0),
+    the pipeline's best joins the candidates as it is, the better of it and candidate 0
+    is the best so far, and the pipeline's best is refined only when it lies farther
+    than ``SAME_BASIN`` from candidate 0 (mostly one refinement per tracking frame);
+    every refined seed is a candidate of the continuity rule."""
+    n = s.th.shape[0]
+    if has_prev:
+        e_pipe = s.state[0]
+        s.pth[:] = s.best[:]
+        push_candidate(s, s.best, s.state[0], s.state[1], s.state[2])
+        e_prev = s.cerr[0, 0]
+        if e_prev <= e_pipe:
+            s.state[0], s.state[1], s.state[2] = e_prev, s.cerr[0, 1], s.cerr[0, 2]
+            s.best[:] = s.cand[0]
+        far = 0.0
+        for k in range(n):
+            far = max(far, abs(s.pth[k] - s.cand[0, k]))
+        if far > SAME_BASIN:
+            s.th[:] = s.pth[:]
+            fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+            _refine_keep(chain, prm, tau, s, has_prev)
+    else:
+        s.th[:] = s.best[:]
+        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+        _refine_keep(chain, prm, tau, s, has_prev)
+    if not prm.rescue or s.state[0] <= prm.rescue_level:
+        return
+    tdir = qrot(tau, aim_of(chain))
+    # seeds: the half-turn alternative of every twister of the best solution
+    for k in range(n):
+        if s.state[0] <= prm.rescue_level:
+            return
+        if chain.jf[k, 0] == 1:
+            half_turn(chain, s, k)
+            fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+            ccd_attempt(chain, prm, tau, tdir, s)
+            _refine_keep(chain, prm, tau, s, has_prev)
+    if s.state[0] <= prm.rescue_level:
+        return
+    # last seed: the posture clamped into the limits, then the CCD attempt (after the
+    # half-turns, which on C make it redundant: docs/erik-algorithm.md)
+    for k in range(n):
+        s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+    ccd_attempt(chain, prm, tau, tdir, s)
+    _refine_keep(chain, prm, tau, s, has_prev)
