@@ -387,3 +387,49 @@ def write_animate_outputs(
             write_robot_csv(tmp_csv, run.times_s, run.filtered_rad, skeleton.names, degrees=degrees, rig=zero_rig)
         if frames_csv is not None:
             write_frames_csv(stack.enter_context(atomic_path(frames_csv)), run)
+
+
+# --- the same per-frame data on a file another program exported (the Blender add-on) -----
+
+
+def animation_frame_data(run: Any, tip_targets: ArrayLike) -> dict[str, Any]:
+    """``erik animate``'s per-frame ``erik:`` attributes for any run of the same shape (the add-on's exports).
+
+    ``run`` has an ``AnimateRun``'s ``error``, ``orientation_error``, ``posture_error``,
+    ``converged`` (F,), ``literal_orientation_error`` / ``half_turn_used`` (F,) or None and
+    ``sequence`` (or None) with ``report`` (a ``FilterReport`` or None) and ``look_at``;
+    ``tip_targets`` (F, 4) (w, x, y, z). docs/blender.md, "The per-frame errors".
+    """
+    return _animate_frame_data(run, np.asarray(tip_targets, dtype=np.float64))
+
+
+def filter_stage_data(report: Any) -> dict[str, float]:
+    """``erik:filterDeviationMeanDeg`` / ``erik:filterDeviationMaxDeg`` [deg] of a ``FilterReport`` ({} for None)."""
+    if report is None:
+        return {}
+    return {
+        "erik:filterDeviationMeanDeg": report.deviation_mean_deg,
+        "erik:filterDeviationMaxDeg": report.deviation_max_deg,
+    }
+
+
+def add_frame_data_to_usd(
+    path: str | pathlib.Path, time_codes: ArrayLike, frame_data: Mapping[str, Any], stage_data: Mapping[str, Any]
+) -> pathlib.Path:
+    """Add ``erik:`` attributes to the bound SkelAnimation of a file another program wrote (Blender's export).
+
+    ``frame_data`` time-sampled at ``time_codes`` (F,) (the file's own), ``stage_data``
+    constant (``erik.io.usd.extras.write_extras``); the file is rewritten in place through a
+    temporary file, nothing else in it changes. ErikError unless exactly one animation is bound.
+    """
+    from ..io.usd import export_stage, open_stage
+    from ..io.usd.extras import write_extras
+
+    p, stage = open_stage(path)
+    rels = [prim.GetRelationship("skel:animationSource") for prim in stage.Traverse()]
+    bound = sorted({str(t) for r in rels if r for t in r.GetTargets()})
+    prim = stage.GetPrimAtPath(bound[0]) if len(bound) == 1 else None
+    if prim is None or not prim or prim.GetTypeName() != "SkelAnimation":
+        raise ErikError(f"{p}: needs one bound SkelAnimation, found {bound or 'none'} (export one animated armature)")
+    write_extras(prim, np.asarray(time_codes, dtype=np.float64).reshape(-1), frame_data, stage_data)
+    return export_stage(stage, p)

@@ -1,4 +1,9 @@
-"""Actions the add-on writes: a Bake's new action, the solved copy an Export hands to Blender's exporter.
+"""Actions the add-on writes: a Bake's new action (and its record), the solved copy an Export exports.
+
+A Bake leaves its per-frame errors on the action it keys (``store_bake``, an ID property
+saved with the .blend) with a digest of the keyed chain rotations; ``read_bake`` gives them
+back for an export, or says why not (not baked by erik, or re-keyed since: stale).
+docs/blender.md, "The per-frame errors".
 
 Blender 4.4+ keeps an action's F-Curves in the channelbag of a slot (5.0 removed
 ``Action.fcurves``); 4.2–4.3 keep the flat list. Rotations are keyed in each bone's own
@@ -8,14 +13,18 @@ Euler angles continuous, with linear interpolation.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 import bpy
 import numpy as np
 
-from erik._types import ArrayLike, FloatArray
+from erik._types import ArrayLike, BoolArray, FloatArray, IntArray
+from erik.sequence_report import FilterReport
 
 from . import rig
 
@@ -161,3 +170,159 @@ def assigned(arm: bpy.types.Object, action: bpy.types.Action, slot: Any) -> Iter
         ad.action = old_action
         if old_slot is not None:
             ad.action_slot = old_slot
+
+
+# --- what a Bake leaves on its action --------------------------------------------------
+
+#: The ID property of an action that holds its Bake's record (``store_bake``).
+BAKE_KEY = "erik_bake"
+_ARRAYS = ("frames", "times_s", "tip_targets_wxyz", "error", "orientation_error", "posture_error", "converged")
+_REPORT = ("deviation_deg", "error", "orientation_error", "posture_error", "over_threshold")
+
+
+@dataclass(frozen=True)
+class BakeRecord:
+    """A Bake's per-frame data, as ``erik animate`` has it (``erik.jobs.outputs.animation_frame_data``,
+    ``write_frames_csv`` read it as they read an ``AnimateRun``).
+
+    Attributes:
+        bones: The chain's bone names, root to tip.
+        frames: Scene frame numbers, shape (F,), int; times_s: seconds from the Bake's first frame, (F,) [s].
+        tip_targets_wxyz: The tip bone's target orientation per frame, (F, 4) (w, x, y, z), in the space of
+            the chain root's parent (``Rig.tip_orientation`` of the solver's τ; docs/blender.md, "Rig mapping").
+        error, orientation_error, posture_error: The solutions' errors (Eq. 19–21), shape (F,).
+        converged: Honestly converged solutions (``motion.honest_converged``), shape (F,), bool.
+        literal_orientation_error, half_turn_used: shape (F,), or None when the solver does not report them.
+        filter: The motion filter preset's name, "" without a filter.
+        report: The filter report (filtered poses' errors, deviation [deg]) or None: no filter,
+            or left out because the action was re-keyed since the Bake.
+        digest: ``chain_digest`` of the action right after the Bake.
+    """
+
+    bones: tuple[str, ...]
+    frames: IntArray
+    times_s: FloatArray
+    tip_targets_wxyz: FloatArray
+    error: FloatArray
+    orientation_error: FloatArray
+    posture_error: FloatArray
+    converged: BoolArray
+    literal_orientation_error: FloatArray | None
+    half_turn_used: BoolArray | None
+    filter: str
+    report: FilterReport | None
+    digest: str = ""
+    look_at: None = None  # orientation targets only (``write_frames_csv`` reads ``sequence.look_at``)
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    @property
+    def sequence(self) -> BakeRecord:
+        """``self``: ``erik.jobs.outputs`` reads ``run.sequence.report`` and ``run.sequence.look_at``."""
+        return self
+
+    def subset(self, keep: BoolArray) -> BakeRecord:
+        """The frames where ``keep`` (F,) is True (the report's arrays too)."""
+
+        def cut(a: Any) -> Any:
+            return None if a is None else np.asarray(a)[keep]
+
+        rep = self.report
+        if rep is not None:
+            dev = np.asarray(rep.deviation_deg)[keep]
+            parts = {k: cut(getattr(rep, k)) for k in _REPORT}
+            m = (float(dev.mean()), float(dev.max())) if dev.size else (0.0, 0.0)
+            rep = dataclasses.replace(rep, **parts, deviation_mean_deg=m[0], deviation_max_deg=m[1])
+        fields = {k: cut(getattr(self, k)) for k in (*_ARRAYS, "literal_orientation_error", "half_turn_used")}
+        return dataclasses.replace(self, **fields, report=rep)
+
+
+def chain_digest(action: bpy.types.Action, slot: Any, names: Sequence[str]) -> str:
+    """SHA-256 of the keyframes (frame, value; float32 as Blender stores them) of the chain bones'
+    rotation curves in ``action`` for ``slot``: any re-keying of the chain changes it."""
+    chain = {f'pose.bones["{bpy.utils.escape_identifier(b)}"].{p}' for b in names for p in ROTATION_PATHS}
+    h = hashlib.sha256()
+    curves = sorted((fc for fc in channelbag_fcurves(action, slot) if fc.data_path in chain), key=_curve_key)
+    for fc in curves:
+        co = np.zeros(2 * len(fc.keyframe_points), dtype=np.float32)
+        fc.keyframe_points.foreach_get("co", co)
+        h.update(f"{fc.data_path}[{fc.array_index}]:{len(co)}".encode())
+        h.update(co.tobytes())
+    return h.hexdigest()
+
+
+def _curve_key(fc: Any) -> tuple[str, int]:
+    return str(fc.data_path), int(fc.array_index)
+
+
+def store_bake(action: bpy.types.Action, slot: Any, record: BakeRecord) -> BakeRecord:
+    """Keep ``record`` on ``action`` (ID property ``BAKE_KEY``, saved with the .blend) with the digest
+    of the action's chain keys as they are now; returns the record with that digest."""
+    rec = dataclasses.replace(record, digest=chain_digest(action, slot, record.bones))
+    data: dict[str, Any] = {k: np.asarray(getattr(rec, k), dtype=float).reshape(-1).tolist() for k in _ARRAYS}
+    data.update(bones=list(rec.bones), filter=rec.filter, digest=rec.digest)
+    if rec.literal_orientation_error is not None and rec.half_turn_used is not None:
+        data["literal_orientation_error"] = np.asarray(rec.literal_orientation_error, dtype=float).tolist()
+        data["half_turn_used"] = np.asarray(rec.half_turn_used, dtype=float).tolist()
+    if rec.report is not None:
+        data["report"] = {k: np.asarray(getattr(rec.report, k), dtype=float).tolist() for k in _REPORT}
+        data["report"]["threshold"] = float(rec.report.threshold)
+    action[BAKE_KEY] = data
+    return rec
+
+
+def _record(data: dict[str, Any]) -> BakeRecord:
+    a = {k: np.asarray(data[k], dtype=float) for k in _ARRAYS}
+    rep = None
+    if "report" in data:
+        r = {k: np.asarray(v, dtype=float) for k, v in data["report"].items() if k in _REPORT}
+        dev = r["deviation_deg"]
+        rep = FilterReport(
+            dev,
+            float(dev.mean()) if dev.size else 0.0,
+            float(dev.max()) if dev.size else 0.0,
+            r["error"],
+            r["orientation_error"],
+            r["posture_error"],
+            r["over_threshold"] > 0.5,
+            float(data["report"]["threshold"]),
+            (),
+        )
+    lit = data.get("literal_orientation_error")
+    half = data.get("half_turn_used")
+    return BakeRecord(
+        tuple(str(b) for b in data["bones"]),
+        a["frames"].astype(np.int64),
+        a["times_s"],
+        a["tip_targets_wxyz"].reshape(-1, 4),
+        a["error"],
+        a["orientation_error"],
+        a["posture_error"],
+        a["converged"] > 0.5,
+        None if lit is None else np.asarray(lit, dtype=float),
+        None if half is None else np.asarray(half, dtype=float) > 0.5,
+        str(data["filter"]),
+        rep,
+        str(data["digest"]),
+    )
+
+
+def read_bake(action: bpy.types.Action, arm: bpy.types.Object, names: Sequence[str]) -> tuple[BakeRecord | None, str]:
+    """``(record, note)``: the Bake's record of ``action`` for the chain ``names``, and one line
+    saying what is left out ("" when nothing is).
+
+    No record (not baked by erik, or baked on another chain): ``(None, note)``. The chain's keys
+    changed since the Bake (``chain_digest``): the record without its filter report — the
+    filtered errors would describe poses the action no longer holds.
+    """
+    raw = action.get(BAKE_KEY)
+    if raw is None:
+        return None, f"action {action.name!r} was not baked by erik: no per-frame errors (no filtered columns)"
+    rec = _record(raw.to_dict() if hasattr(raw, "to_dict") else dict(raw))
+    if list(rec.bones) != list(names):
+        return None, f"action {action.name!r} was baked on another chain ({', '.join(rec.bones)}): no per-frame errors"
+    if chain_digest(action, slot_for(action, arm), names) != rec.digest:
+        note = f"action {action.name!r} was re-keyed after its bake: its filtered errors are left out (stale)"
+        return dataclasses.replace(rec, report=None), note
+    return rec, ""

@@ -109,7 +109,122 @@ def write_solved_usd(
             blender_usd_export(context, out, arm, int(sol.frames[0]), int(sol.frames[-1]))
     finally:
         bpy.data.actions.remove(action)
+    add_erik_frame_data(out, motion.bake_record(sol))
     return out
+
+
+# --- the per-frame errors of a baked action ---------------------------------------------
+
+
+def add_erik_frame_data(out: pathlib.Path, rec: actions.BakeRecord) -> None:
+    """Add ``erik animate``'s per-frame ``erik:`` attributes of ``rec`` to Blender's export ``out``.
+
+    On the bound SkelAnimation, time code = scene frame (Blender's own): ``erik:target``,
+    ``erik:error`` … and, with the filter report, ``erik:filteredError``,
+    ``erik:filteredOrientationError``, ``erik:filteredPostureError``,
+    ``erik:filterDeviationDeg`` [deg] (``erik.jobs.outputs.animation_frame_data``).
+    """
+    from erik.jobs.outputs import add_frame_data_to_usd, animation_frame_data, filter_stage_data
+
+    if not len(rec):
+        return
+    stage = {"erik:filter": rec.filter or "none", **filter_stage_data(rec.report)}
+    frame_data = animation_frame_data(rec, rec.tip_targets_wxyz)
+    add_frame_data_to_usd(out, np.asarray(rec.frames, dtype=np.float64), frame_data, stage)
+
+
+@dataclass(frozen=True)
+class ActionExport:
+    """What ``export_action`` wrote.
+
+    Attributes:
+        written: The files, in order (USD, frames CSV).
+        record: The per-frame data written (the baked frames of the range), or None.
+        notes: One line each: what was left out and why (not baked by erik, re-keyed, frames
+            outside the Bake).
+    """
+
+    written: tuple[pathlib.Path, ...]
+    record: actions.BakeRecord | None
+    notes: tuple[str, ...]
+
+
+def export_action(
+    context: bpy.types.Context,
+    settings: Any,
+    action: bpy.types.Action,
+    start: int,
+    end: int,
+    usd_path: str = "",
+    frames_csv: str = "",
+) -> ActionExport:
+    """Export ``action`` as keyed (no solve) over frames ``start`` … ``end``, with its Bake's per-frame errors.
+
+    The USD file is Blender's own export of the armature with ``action`` assigned, plus
+    ``add_erik_frame_data`` on the frames the Bake covered; the frames CSV is
+    ``erik.jobs.outputs.write_frames_csv`` (``erik animate --frames-csv``'s columns), one row
+    per baked frame, ``time_s`` from ``start``. ``actions.read_bake`` decides what is left
+    out: an action erik did not bake gets no ``erik:`` data (and no frames CSV: refused), a
+    re-keyed one no filtered data.
+
+    Raises:
+        ErikError: nothing to write, an empty range, or a frames CSV of an action erik did not bake.
+    """
+    from erik.jobs.outputs import write_frames_csv
+
+    if not (usd_path or frames_csv):
+        raise ErikError("nothing to export: give a USD file and/or a frames CSV")
+    if end < start:
+        raise ErikError(f"frame range is empty: start {start} > end {end}")
+    from erik.io.formats import CSV_SUFFIXES, USD_WRITE_SUFFIXES
+    from erik.jobs.outputs import check_output
+
+    for path, suffixes, what in ((usd_path, USD_WRITE_SUFFIXES, "USD file"), (frames_csv, CSV_SUFFIXES, "frames CSV")):
+        if path:
+            check_output(_abspath(path, what), suffixes, what)
+    arm, names, _ = chain_rig_map(settings)
+    rec, note = actions.read_bake(action, arm, names)
+    notes = [note] if note else []
+    if rec is not None:
+        keep = (rec.frames >= start) & (rec.frames <= end)
+        missing = sorted(set(range(start, end + 1)) - set(rec.frames[keep].tolist()))
+        if missing:
+            notes.append(f"frames {_spans(missing)} were not baked by erik: no per-frame errors for them")
+        fps = motion.scene_fps(context.scene)
+        rec = rec.subset(keep)
+        rec = dataclasses.replace(rec, times_s=(rec.frames - start) / fps) if len(rec) else None
+    if frames_csv and rec is None:
+        raise ErikError(f"{notes[0] if notes else 'no baked frames'}; there is nothing for a frames CSV")
+    written: list[pathlib.Path] = []
+    if usd_path:
+        out = _abspath(usd_path, "USD output")
+        with actions.assigned(arm, action, actions.slot_for(action, arm)):
+            blender_usd_export(context, out, arm, start, end)
+        if rec is not None:
+            add_erik_frame_data(out, rec)
+        written.append(out)
+    if frames_csv:
+        from erik._atomic import atomic_path
+
+        csv_out = _abspath(frames_csv, "frames CSV")
+        with atomic_path(csv_out) as tmp:
+            write_frames_csv(tmp, rec)
+        written.append(csv_out)
+    return ActionExport(tuple(written), rec, tuple(notes))
+
+
+def _spans(frames: Sequence[int]) -> str:
+    """``"1–3, 7"`` of sorted frame numbers."""
+    out: list[str] = []
+    first = prev = frames[0]
+    for f in [*frames[1:], None]:
+        if f is not None and f == prev + 1:
+            prev = f
+            continue
+        out.append(str(first) if first == prev else f"{first}–{prev}")
+        if f is not None:
+            first = prev = f
+    return ", ".join(out)
 
 
 # --- the rig file and posture libraries ------------------------------------------------

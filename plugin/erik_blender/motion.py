@@ -29,7 +29,7 @@ from erik.errors import ErikError
 from erik.result import Result
 from erik.sequence import FilterSpec, FrameResult, SequenceResult, solve_sequence
 
-from . import engine, rigmap, state
+from . import actions, engine, rigmap, state
 
 #: How many over-threshold frame numbers a report lists before "…".
 SHOWN_FRAMES = 8
@@ -249,3 +249,26 @@ def bake_summary(sol: RangeSolution, action_name: str, threshold: float) -> Bake
     ftext, mean, mx, over = filter_text(sol, threshold)
     name = "" if sol.filter is None else str(sol.filter.params)
     return BakeSummary(action_name, F, bad, name, mean, mx, over, float(threshold), f"{text}; {ftext}")
+
+
+def bake_record(sol: RangeSolution) -> actions.BakeRecord:
+    """The per-frame data of a solved range that a Bake keeps on its action and an export writes
+    (``erik.jobs.outputs.animation_frame_data``): the solutions' errors, honest convergence, the
+    literal error and half-turn flag when the solver reports them, the filter report."""
+    seq = sol.sequence
+    lit = np.asarray(seq.literal_orientation_error, dtype=np.float64)
+    reported = not np.isnan(lit).all()
+    return actions.BakeRecord(
+        tuple(sol.names),
+        np.asarray(sol.frames, dtype=np.int64),
+        np.asarray(sol.times_s, dtype=np.float64),
+        np.asarray(sol.rig_map.rig.tip_orientation(sol.targets_wxyz), dtype=np.float64),
+        np.asarray(seq.error, dtype=np.float64),
+        np.asarray(seq.orientation_error, dtype=np.float64),
+        np.asarray(seq.posture_error, dtype=np.float64),
+        np.asarray(sol.converged, dtype=bool),
+        lit if reported else None,
+        np.asarray(seq.half_turn_used, dtype=bool) if reported else None,
+        "" if sol.filter is None else str(sol.filter.params),
+        seq.report if sol.filter is not None else None,
+    )

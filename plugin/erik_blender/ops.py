@@ -126,6 +126,7 @@ class ERIK_OT_bake(bpy.types.Operator):
         basis = np.array([sol.rig_map.basis_from_angles(a) for a in sol.angles_rad])
         src = arm.animation_data.action.name if arm.animation_data and arm.animation_data.action else arm.name
         action, slot = baked_action(arm, sol.names, sol.frames, basis, f"{src}.erik")
+        actions.store_bake(action, slot, motion.bake_record(sol))  # for a later export (docs/blender.md)
         if s.assign_baked:
             if s.live:
                 s.live = False
