@@ -230,9 +230,18 @@ def test_an_action_erik_did_not_bake_gets_no_erik_data_and_says_so(session):
     assert "action 'ArmAction' was not baked by erik: no per-frame errors (no filtered columns)" in session["stdout"]
 
 
+def test_an_action_baked_on_another_chain_gets_none(session):
+    assert session["other_chain_op"] == ["FINISHED"]
+    _, _, anim = _animation(session["out"] / "other_chain.usda")
+    assert not anim.GetAttribute("erik:error") and not anim.GetAttribute(FILTERED[0])
+    chain = ", ".join(CHAIN)
+    assert f"action 'ArmAction.erik' was baked on another chain ({chain}): no per-frame errors" in session["stdout"]
+
+
 @pytest.mark.parametrize(
     "case, message",
     [
+        ("no_action", "the armature has no action: bake one (Assign Baked Action) or name it"),
         (
             "own_frames_csv",
             "action 'ArmAction' was not baked by erik: no per-frame errors (no filtered columns); "
@@ -411,6 +420,12 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
         "no_such_action": op("export_baked", action="Nope"),
         "csv_suffix": op("export_baked", frames_csv=str(out / "frames.txt")),
     }
+    s.tip_bone = "hand"  # another chain than the Bake's
+    s.usd_path = str(out / "other_chain.usda")
+    report["other_chain_op"] = [op("export_baked")["op"]]
+    s.tip_bone = "claw"
+    arm.animation_data.action = None
+    report["refusals"]["no_action"] = op("export_baked")
     (out / "report.json").write_text(json.dumps(report, default=float))
 
 

@@ -170,8 +170,6 @@ def export_action(
     Raises:
         ErikError: nothing to write, an empty range, or a frames CSV of an action erik did not bake.
     """
-    from erik.jobs.outputs import write_frames_csv
-
     if not (usd_path or frames_csv):
         raise ErikError("nothing to export: give a USD file and/or a frames CSV")
     if end < start:
@@ -203,14 +201,21 @@ def export_action(
         if rec is not None:
             add_erik_frame_data(out, rec)
         written.append(out)
-    if frames_csv:
-        from erik._atomic import atomic_path
-
-        csv_out = _abspath(frames_csv, "frames CSV")
-        with atomic_path(csv_out) as tmp:
-            write_frames_csv(tmp, rec)
-        written.append(csv_out)
+    if frames_csv and rec is not None:  # (refused above without a record)
+        written.append(write_record_frames_csv(rec, frames_csv))
     return ActionExport(tuple(written), rec, tuple(notes))
+
+
+def write_record_frames_csv(rec: actions.BakeRecord, path: str) -> pathlib.Path:
+    """``erik animate --frames-csv``'s file of a Bake's record (``erik.jobs.outputs.write_frames_csv``):
+    one row per frame of ``rec``; the filtered columns empty when it has no filter report."""
+    from erik._atomic import atomic_path
+    from erik.jobs.outputs import write_frames_csv
+
+    out = _abspath(path, "frames CSV")
+    with atomic_path(out) as tmp:
+        write_frames_csv(tmp, rec)
+    return out
 
 
 def _spans(frames: Sequence[int]) -> str:

@@ -116,7 +116,7 @@ class ERIK_OT_export_baked(bpy.types.Operator):
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
         s = _settings(context)
-        return s is not None and _able(cls, engine.chain_problem(s) or chosen_action(s, "")[1])
+        return s is not None and _able(cls, engine.chain_problem(s))
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         s = context.scene.erik_ik
