@@ -155,13 +155,16 @@ def test_the_files_pose_is_the_pose_whose_error_it_states(session):
     joints = [str(j) for j in anim.GetAttribute("joints").Get()]
     path = [next(i for i, j in enumerate(joints) if j.split("/")[-1] == b.replace(".", "_")) for b in CHAIN]
     rot = anim.GetAttribute("rotations")
+    worst = 0.0
     for frame in session["frames"]:
         q = np.array([1.0, 0, 0, 0])
         rots = rot.Get(frame["frame"])
         for i in path:
             r = rots[i]
             q = qmul(q, [r.GetReal(), *r.GetImaginary()])
+        worst = max(worst, deg_between(q, frame["claw"]))
         assert deg_between(q, frame["claw"]) < 2e-3, frame["frame"]
+    print(f"largest angle between the file's claw and Blender's over {F} frames: {worst:.2e}°")
 
 
 def test_the_operator_warns_of_the_frames_over_the_threshold(session):
