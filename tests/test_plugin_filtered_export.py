@@ -233,6 +233,30 @@ def test_an_action_erik_did_not_bake_gets_no_erik_data_and_says_so(session):
     assert "action 'ArmAction' was not baked by erik: no per-frame errors (no filtered columns)" in session["stdout"]
 
 
+def test_an_unreadable_record_is_said_and_left_out(session):
+    assert session["broken_op"] == ["FINISHED"]
+    _, _, anim = _animation(session["out"] / "broken.usda")
+    assert not anim.GetAttribute("erik:error") and not anim.GetAttribute(FILTERED[0])
+    assert (
+        "action 'ArmAction.erik.001': its 'erik_bake' property is unreadable (KeyError('error')): no per-frame"
+        in (session["stdout"])
+    )
+
+
+def test_a_file_without_a_bound_animation_is_refused(tmp_path):
+    # erik.jobs.outputs.add_frame_data_to_usd (what the exports call) on a skeleton with no animation
+    pytest.importorskip("pxr")
+    import erik
+    from erik.errors import ErikError
+    from erik.io.usd import write_skeleton
+    from erik.jobs.outputs import add_frame_data_to_usd
+
+    path = write_skeleton(tmp_path / "skeleton.usda", erik.preset("C"))
+    with pytest.raises(ErikError) as exc:
+        add_frame_data_to_usd(path, [1.0], {"erik:error": [0.1]}, {})
+    assert str(exc.value) == f"{path}: needs one bound SkelAnimation, found none (export one animated armature)"
+
+
 def test_an_action_baked_on_another_chain_gets_none(session):
     assert session["other_chain_op"] == ["FINISHED"]
     _, _, anim = _animation(session["out"] / "other_chain.usda")
@@ -245,6 +269,9 @@ def test_an_action_baked_on_another_chain_gets_none(session):
     "case, message",
     [
         ("no_action", "the armature has no action: bake one (Assign Baked Action) or name it"),
+        ("no_usd_path", "choose a USD output file in the ERIK panel"),
+        ("usd_suffix", "x.txt: must end in .usd or .usda or .usdc"),
+        ("empty_range", "frame range is empty: start 5 > end 3"),
         (
             "own_frames_csv",
             "action 'ArmAction' was not baked by erik: no per-frame errors (no filtered columns); "
@@ -427,6 +454,18 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
     s.usd_path = str(out / "other_chain.usda")
     report["other_chain_op"] = [op("export_baked")["op"]]
     s.tip_bone = "claw"
+    broken = baked.copy()  # a record edited by hand
+    del broken["erik_bake"]["error"]
+    s.usd_path = str(out / "broken.usda")
+    report["broken_op"] = [op("export_baked", action=broken.name)["op"]]
+    s.usd_path = ""
+    report["refusals"]["no_usd_path"] = op("export_baked")
+    s.usd_path = str(out / "x.txt")
+    report["refusals"]["usd_suffix"] = op("export_baked")
+    s.usd_path = str(out / "x.usda")
+    s.use_scene_range, s.frame_start, s.frame_end = False, 5, 3
+    report["refusals"]["empty_range"] = op("export_baked")
+    s.use_scene_range = True
     arm.animation_data.action = None
     report["refusals"]["no_action"] = op("export_baked")
     (out / "report.json").write_text(json.dumps(report, default=float))

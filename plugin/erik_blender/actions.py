@@ -319,7 +319,10 @@ def read_bake(action: bpy.types.Action, arm: bpy.types.Object, names: Sequence[s
     raw = action.get(BAKE_KEY)
     if raw is None:
         return None, f"action {action.name!r} was not baked by erik: no per-frame errors (no filtered columns)"
-    rec = _record(raw.to_dict() if hasattr(raw, "to_dict") else dict(raw))
+    try:
+        rec = _record(raw.to_dict() if hasattr(raw, "to_dict") else dict(raw))
+    except (KeyError, TypeError, ValueError) as exc:  # edited by hand, or by another version
+        return None, f"action {action.name!r}: its {BAKE_KEY!r} property is unreadable ({exc!r}): no per-frame errors"
     if list(rec.bones) != list(names):
         return None, f"action {action.name!r} was baked on another chain ({', '.join(rec.bones)}): no per-frame errors"
     if chain_digest(action, slot_for(action, arm), names) != rec.digest:
