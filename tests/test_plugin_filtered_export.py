@@ -172,6 +172,8 @@ def test_the_operator_warns_of_the_frames_over_the_threshold(session):
     line = f"{over} of {F} filtered frames exceed the error threshold 0.04"
     hits = [ln for ln in session["stdout"].splitlines() if "baked.usda" in ln and "baked_frames.csv" in ln]
     assert hits and line in hits[0] and hits[0].startswith("Warning: "), hits
+    over_frames = [fr["frame"] for fr in session["frames"] if recomputed(fr, session["root_rest_dir"])[0] > THRESHOLD]
+    assert f"{line} (frames {', '.join(str(f) for f in over_frames[:8])}, … ({over} frames))" in hits[0], hits
 
 
 def test_frames_csv_has_erik_animates_columns(session):

@@ -211,7 +211,8 @@ class BakeSummary:
     message: str
 
 
-def _frame_list(frames: Sequence[int]) -> str:
+def frame_list(frames: Sequence[int]) -> str:
+    """``"10, 11, 12, … (15 frames)"``: the first ``SHOWN_FRAMES`` frame numbers of a report."""
     shown = ", ".join(str(f) for f in frames[:SHOWN_FRAMES])
     return shown + (f", … ({len(frames)} frames)" if len(frames) > SHOWN_FRAMES else "")
 
@@ -234,7 +235,7 @@ def filter_text(sol: RangeSolution, threshold: float) -> tuple[str, float, float
         f"{mx:.2f}° max; {len(over)} of {F} filtered frames exceed the error threshold {threshold:g}"
     )
     if over:
-        text += f" (frames {_frame_list(over)})"
+        text += f" (frames {frame_list(over)})"
     return text, mean, mx, over
 
 

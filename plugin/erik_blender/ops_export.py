@@ -12,7 +12,7 @@ import bpy
 
 from erik.errors import ErikError
 
-from . import engine, export
+from . import engine, export, motion
 
 
 def _settings(context: bpy.types.Context) -> Any:
@@ -136,13 +136,15 @@ class ERIK_OT_export_baked(bpy.types.Operator):
             return {"CANCELLED"}
         text = "wrote " + ", ".join(str(p) for p in done.written)
         over = 0
-        rep = None if done.record is None else done.record.report
-        if rep is not None:
-            over = int(rep.over_threshold.sum())
+        rec = done.record
+        rep = None if rec is None else rec.report
+        if rec is not None and rep is not None:
+            frames = [int(f) for f in rec.frames[rep.over_threshold]]
+            over = len(frames)
             text += (
                 f"; filtered poses deviate from the solutions by {rep.deviation_mean_deg:.2f}° mean, "
                 f"{rep.deviation_max_deg:.2f}° max; {over} of {len(rep.error)} filtered frames exceed the error "
-                f"threshold {rep.threshold:g}"
+                f"threshold {rep.threshold:g}" + (f" (frames {motion.frame_list(frames)})" if frames else "")
             )
         text += "".join(f"; {n}" for n in done.notes)
         self.report({"WARNING" if over or done.notes else "INFO"}, text)
