@@ -90,7 +90,8 @@ class Scratch(NamedTuple):
     ``step`` (n,) the refinement's per-joint step [rad]. With a previous solution, the
     candidates of the continuity rule (docs/erik-algorithm.md, "Continuity"):
     ``cand`` (2n + 4, n) [rad] and ``cerr`` (2n + 4, 4) [combined, orientation, posture,
-    distance to ``previous`` = max_k |θ_k − previous_k| rad].
+    distance to ``previous`` = max_k |θ_k − previous_k| rad]; ``box`` (n, 2) [rad] the
+    limits of the continuity rule's step-limited search (``erik._erik_pipeline``).
     """
 
     target: FloatArray
@@ -112,6 +113,7 @@ class Scratch(NamedTuple):
     step: FloatArray
     cand: FloatArray
     cerr: FloatArray
+    box: FloatArray
 
 
 @njit
@@ -137,6 +139,7 @@ def make_scratch(n: int) -> Scratch:
         np.zeros(n),
         np.zeros((2 * n + 4, n)),
         np.zeros((2 * n + 4, 4)),
+        np.zeros((n, 2)),
     )
 
 

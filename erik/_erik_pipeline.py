@@ -29,14 +29,14 @@ from ._erik_base import (
     fk_all,
     geo_vec,
     literal_orientation,
-    push_candidate,
     score_keep,
     solution_error,
 )
 from ._erik_ccd import avoid_joint_edge, bwcd_posture, bwcd_solution, ccd_attempt
+from ._erik_continuity import continuity_select
 from ._erik_phases import backward_phase, forward_phase, safe_twist_posture
 from ._erik_refine_eval import fk_flat
-from ._erik_rescue import half_turn, refine_and_rescue, refine_previous
+from ._erik_rescue import refine_and_rescue, refine_previous
 from ._jit import njit
 from ._types import FloatArray
 from .hyperparameters import KernelParams
@@ -180,54 +180,6 @@ def erik_pipeline(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_pre
     if s.state[0] <= prm.threshold:
         code = CODE_CONVERGED
     return code
-
-
-@njit
-def _nearest(prm: KernelParams, s: Scratch) -> int:
-    """The continuity rule's winner among the kept candidates: of those whose combined
-    error is within ``prm.tie`` of the lowest (and within the threshold when the lowest
-    is), the nearest to ``previous``; equal distances go to the lower error."""
-    c = int(s.state[ST_CANDIDATES])
-    emin = s.cerr[0, 0]
-    for i in range(1, c):
-        emin = min(emin, s.cerr[i, 0])
-    bound = emin + prm.tie
-    if emin <= prm.threshold:
-        bound = min(bound, prm.threshold)
-    win = -1
-    for i in range(c):
-        e, d = s.cerr[i, 0], s.cerr[i, 3]
-        if e > bound:
-            continue
-        if win < 0 or d < s.cerr[win, 3] or (d == s.cerr[win, 3] and e < s.cerr[win, 0]):
-            win = i
-    return win
-
-
-@njit
-def continuity_select(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> None:
-    """The continuity rule (docs/erik-algorithm.md, "Continuity"; beyond the paper):
-    among the candidates kept (the pipeline's best, each refined seed, the refined
-    previous solution), the nearest to ``previous`` of those tied with the best; then
-    each twister's half-turn alternative of that winner (PropagateRollUp's flips where
-    the chain allows them, Algorithm 10) joins the candidates and the rule is applied
-    again. The winner goes to ``s.best`` / ``s.state``."""
-    if s.state[ST_CANDIDATES] < 1.0:
-        return
-    n = s.th.shape[0]
-    w = _nearest(prm, s)
-    s.best[:] = s.cand[w]
-    for k in range(n):
-        if chain.jf[k, 0] == 1:
-            half_turn(chain, s, k)
-            fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-            e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
-            push_candidate(s, s.th, e, eo, ep)
-    w = _nearest(prm, s)
-    s.best[:] = s.cand[w]
-    s.state[0] = s.cerr[w, 0]
-    s.state[1] = s.cerr[w, 1]
-    s.state[2] = s.cerr[w, 2]
 
 
 @njit

@@ -136,3 +136,116 @@ def test_tolerance_is_a_validated_hyperparameter():
     with pytest.raises(erik.ErikError):
         erik.Hyperparameters(continuity_tolerance="0.001")
     assert erik.Hyperparameters(continuity_tolerance=np.float32(0.002)).continuity_tolerance == pytest.approx(0.002)
+
+
+# --- the far-jump and small-step rules (erik/_erik_continuity.py, docs/erik-algorithm.md) ----
+
+
+def _candidates(rows):
+    """A scratch whose continuity candidates are ``rows`` = [(combined, distance [rad]), …]."""
+    from erik._erik_base import ST_CANDIDATES, make_scratch
+
+    s = make_scratch(3)
+    for i, (e, d) in enumerate(rows):
+        s.cand[i, :] = d
+        s.cerr[i, 0], s.cerr[i, 3] = e, d
+    s.state[ST_CANDIDATES] = len(rows)
+    return s
+
+
+@pytest.mark.parametrize(
+    ("rows", "winner"),
+    [
+        ([(0.030, 0.01), (0.025, 1.0)], 0),  # the far one gains 0.005 < 0.01: stay
+        ([(0.030, 0.01), (0.019, 1.0)], 1),  # it gains 0.011: jump
+        ([(0.032, 0.01), (0.0295, 0.2), (0.025, 1.0)], 1),  # the best near one (0 is not tied with it)
+        ([(0.041, 0.01), (0.035, 1.0)], 1),  # staying would leave the threshold (0.04): jump
+        ([(0.0300, 0.01), (0.0295, 0.30)], 0),  # both near, within the tolerance: nearest
+    ],
+)
+def test_a_far_jump_must_gain_more_than_the_far_gain(rows, winner):
+    from erik._erik_continuity import _nearest
+
+    prm = erik.Hyperparameters().kernel_params()
+    assert _nearest(prm, _candidates(rows)) == winner
+
+
+def _search_near(sk, prev, tau, posture, box):
+    """Our own coordinate search for the lowest error within ``box`` [rad] of ``prev``."""
+    lo = np.maximum(sk.lower, prev - box)
+    hi = np.minimum(sk.upper, prev + box)
+    x = np.clip(prev, lo, hi)
+    f = _error(sk, x, tau, posture)
+    h = 0.05
+    while h > 1e-4:
+        better = False
+        for k in range(sk.n_joints):
+            for sgn in (1.0, -1.0):
+                y = x.copy()
+                y[k] = min(max(y[k] + sgn * h, lo[k]), hi[k])
+                fy = _error(sk, y, tau, posture)
+                if fy < f - 1e-12:
+                    x, f, better = y, fy, True
+        if not better:
+            h *= 0.5
+    return f
+
+
+@pytest.mark.parametrize("name", ["C", "E", "G"])
+def test_a_yaw_sweep_jumps_only_when_staying_costs_more_than_the_far_gain(name):
+    """The target turned about the world +Y (the presets' root axis) by 1° per frame: a
+    jump of more than 20° is kept only when our own search finds nothing within 20° of
+    the last frame whose error (our maths) is within 0.01 of the jump's."""
+    sk = erik.preset(name)
+    s = erik.Solver(sk)
+    rng = np.random.default_rng(0)
+    posture = rng.uniform(sk.lower, sk.upper)
+    posture[-1] = 0.0
+    q0 = _unit(rng)
+    prev = None
+    checked = 0
+    for deg in range(0, 361, 1):
+        h = math.radians(deg) / 2
+        tau = _qmul(np.array([math.cos(h), 0.0, math.sin(h), 0.0]), q0)
+        r = s.solve(tau, posture, previous=prev)
+        if prev is not None and np.abs(r.angles - prev).max() > math.radians(20.0):
+            e = _error(sk, r.angles, tau, posture)
+            assert _search_near(sk, prev, tau, posture, math.radians(20.0)) > e + 0.01 - 1e-4
+            checked += 1
+        prev = r.angles
+    assert checked <= 8
+
+
+def test_a_track_near_a_singular_pose_moves_in_small_steps():
+    """D near θ_1 ≈ −83° (its first and last twisters almost aligned): the optimum moves by
+    up to 3° per frame for a target turning ≤ 1°, while poses 1.5° behind it are worse by
+    only ~4e-4 — ties by the tolerance. With ``previous`` the steps stay small and the mean
+    error (our maths) within 0.002 of the cold solves'."""
+    sk = erik.preset("D")
+    s = erik.Solver(sk)
+    rng = np.random.default_rng(0)  # the track of benchmarks/continuity.py's seed 0
+    q = _unit(rng)
+    track = []
+    for _ in range(300):
+        track.append(q)
+        a = rng.normal(size=3)
+        h = math.radians(rng.uniform(0.5, 1.0)) / 2
+        q = _qmul(np.r_[math.cos(h), math.sin(h) * a / np.linalg.norm(a)], q)
+        q /= np.linalg.norm(q)
+    posture = rng.uniform(sk.lower, sk.upper)
+    posture[-1] = 0.0
+    prev = None
+    jumps, warm, cold = [], [], []
+    tol = s.hyperparameters.continuity_tolerance
+    for tau in track:
+        r = s.solve(tau, posture, previous=prev)
+        c = s.solve(tau, posture)
+        warm.append(_error(sk, r.angles, tau, posture))
+        cold.append(_error(sk, c.angles, tau, posture))
+        if prev is not None:
+            jumps.append(math.degrees(np.abs(r.angles - prev).max()))
+        prev = r.angles
+    assert np.percentile(jumps, 99) <= 2.0
+    assert max(jumps) <= 20.0
+    assert np.mean(warm) <= np.mean(cold) + 0.002
+    assert max(w - c for w, c in zip(warm, cold, strict=True)) <= 0.01 + tol
