@@ -199,6 +199,12 @@ class ERIK_PG_settings(bpy.types.PropertyGroup):
     )
     usd_path: StringProperty(name="USD File", subtype="FILE_PATH", default="//erik_animation.usda")
     csv_path: StringProperty(name="Robot CSV", subtype="FILE_PATH", default="//erik_robot.csv")
+    frames_csv_path: StringProperty(
+        name="Frames CSV",
+        description="Export Baked Action: one row per baked frame, erik animate --frames-csv's columns (empty: none)",
+        subtype="FILE_PATH",
+        default="//erik_frames.csv",
+    )
     rig_path: StringProperty(
         name="Rig File",
         description="The rig file (TOML) for erik warp --rig: axes, limits, end segment, symmetric end-point",

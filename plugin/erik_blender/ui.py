@@ -134,6 +134,9 @@ class ERIK_PT_bake(_Base, bpy.types.Panel):
         col.prop(s, "csv_path")
         col.prop(s, "csv_degrees")
         col.operator("erik.export", icon="EXPORT")
+        col.separator()
+        col.prop(s, "frames_csv_path")
+        col.operator("erik.export_baked", icon="EXPORT").frames_csv = s.frames_csv_path
 
 
 class ERIK_PT_library(_Base, bpy.types.Panel):
