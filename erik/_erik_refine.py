@@ -126,7 +126,7 @@ def _derivatives(chain: Chain, prm: KernelParams, s: Scratch, e: Quat) -> None:
             s.fT[k, 3] *= f
 
 
-@njit
+@njit(inline="always")
 def _solve3(
     a00: float, a01: float, a02: float, a11: float, a12: float, a22: float, b: tuple[float, float, float]
 ) -> tuple[float, float, float]:
@@ -146,7 +146,7 @@ def _solve3(
     return y0, y1, y2
 
 
-@njit
+@njit(inline="always")
 def _directions(s: Scratch, r: tuple[float, float, float]) -> float:
     """−J⁺r into ``fQ[:, 0]`` and −(I − J⁺J) g into ``fQ[:, 2]`` over the free joints
     (``fQ[:, 3]``); returns |(I − J⁺J) g|² + |r|² (0 at a stationary point)."""
@@ -182,7 +182,7 @@ def _directions(s: Scratch, r: tuple[float, float, float]) -> float:
     return size
 
 
-@njit
+@njit(inline="always")
 def _plan(chain: Chain, s: Scratch, r: tuple[float, float, float], eta: float) -> float:
     """The step's directions with the active set: a joint at a limit whose step
     −J⁺r + η·(null part) points outward is frozen and the directions recomputed."""
@@ -206,7 +206,7 @@ def _plan(chain: Chain, s: Scratch, r: tuple[float, float, float], eta: float) -
     return size
 
 
-@njit
+@njit(inline="always")
 def _ns_trial(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, beta: float, eta: float) -> float:
     """Θ = clamp(Θ₀ + β (−J⁺r + η·null part)), Θ₀ = ``fQ[:, 1]``; FK; its combined error."""
     n = s.th.shape[0]
@@ -273,7 +273,7 @@ RETRY = 1e-6
 PREDICT_SLACK = 1e-12
 
 
-@njit
+@njit(inline="always")
 def _trial(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, k: int, a: float) -> float:
     """Combined error of Θ with joint k at angle a [rad] (frames of k and below updated)."""
     s.th[k] = a
@@ -281,7 +281,7 @@ def _trial(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, k: int, a: fl
     return error_flat(chain, prm, tau, s)
 
 
-@njit
+@njit(inline="always")
 def _try_joint(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, k: int, h: float, cur: float) -> float:
     """Try joint k at ±h (clipped into its limits); keep the first that lowers the error.
 
