@@ -17,11 +17,11 @@ from erik.motion_filter import DEFAULT_PRESET, DEFAULT_RATE_HZ, PRESETS
 from erik.robot import PROTOCOL_NAMES
 from erik.robot.calibration import Calibration
 from erik.robot.calibration_zero import load_rig_to_check
-from erik.robot.player import DryRun, dry_run, load_stream
+from erik.robot.player import DryRun, dry_run, dry_run_schedule, load_stream
 from erik.robot.session import Progress, StreamInterrupted, StreamSummary, signal_name, stream_animation
-from erik.robot.stats import BridgeStats
+from erik.robot.stats import DEFAULT_DEVIATION_BOUND_DEG, BridgeStats, FilterDeviation, dry_run_deviation
 
-from ._options import chain_options
+from ._options import chain_options, echo_warnings
 
 
 def _per_joint(calibration: Calibration, counts: tuple[int, ...]) -> str:
@@ -39,7 +39,30 @@ def _summary_line(summary: StreamSummary, calibration: Calibration) -> str:
     if stats.clamped_commands:
         per = _per_joint(calibration, stats.clamped_commands_per_joint)
         parts.append(f"{stats.clamped_commands} commands clamped to the servo limits ({per})")
+    parts.append(_deviation_part(stats.filter_deviation))
     return "; ".join(parts)
+
+
+def _deviation_part(dev: FilterDeviation) -> str:
+    """The motion filter's deviation from the requested poses, for a summary line (docs/robot.md)."""
+    if not dev.frames:
+        return "motion filter: no frame was sent toward a requested pose (no deviation to measure)"
+    return (
+        f"motion filter: deviation from the requested poses {dev.mean_deg:.2f}° mean / {dev.max_deg:.2f}° max "
+        f"over {dev.frames} frames, {dev.over_bound} over the bound {dev.bound_deg:g}°"
+    )
+
+
+def _deviation_warnings(dev: FilterDeviation, filter_name: str) -> tuple[str, ...]:
+    """One warning when frames deviated more than the bound from their requests, else none."""
+    if not dev.over_bound:
+        return ()
+    return (
+        f"{dev.over_bound} of {dev.frames} frames sent deviate more than {dev.bound_deg:g}° from the requested "
+        f"poses (worst {dev.max_deg:.2f}° on {dev.max_joint} at t={dev.max_t_s:.2f} s): the motion filter "
+        f"{filter_name!r} cannot follow the animation there; a lower --speed or a faster --filter preset "
+        "brings them closer",
+    )
 
 
 def _rate_line(summary: StreamSummary) -> str:
@@ -104,7 +127,7 @@ def _left_at_line(summary: StreamSummary, calibration: Calibration) -> str:
     return f"second signal ({second}): stopped at once, NOT at rest; last commanded pose [deg]: {pose or 'none sent'}"
 
 
-def _dry_run_line(result: DryRun, calibration: Calibration, rate_hz: float) -> str:
+def _dry_run_line(result: DryRun, calibration: Calibration, rate_hz: float, dev: FilterDeviation) -> str:
     clamped = result.clamped_requests_per_joint
     line = f"dry run: {len(result.frames)} frames at {rate_hz:g} Hz"
     if any(clamped):
@@ -114,7 +137,7 @@ def _dry_run_line(result: DryRun, calibration: Calibration, rate_hz: float) -> s
         line += "; no requested value needed clamping"
     if any(result.clamped_commands_per_joint):
         line += f"; {sum(result.clamped_commands_per_joint)} commands clamped to the servo limits"
-    return line
+    return f"{line}; {_deviation_part(dev)}"
 
 
 @click.command("stream")
@@ -246,7 +269,10 @@ def stream(
         if not quiet:
             for t, frame in zip(result.times_s, result.frames, strict=True):
                 click.echo(f"t={t:8.3f}s  {proto.describe(frame)}")
-        click.echo(_dry_run_line(result, calibration, rate_hz))
+        sched = dry_run_schedule(source.times_s, source.angles_rad, speed, loops)
+        dev = dry_run_deviation(calibration, result.times_s, result.positions_rad, *sched, DEFAULT_DEVIATION_BOUND_DEG)
+        echo_warnings(_deviation_warnings(dev, filter_name))
+        click.echo(_dry_run_line(result, calibration, rate_hz, dev))
         return
 
     if port is None:
@@ -277,7 +303,8 @@ def stream(
         on_rest=None if quiet else lambda: click.echo("moving to the rest pose…"),
         on_start=None if quiet else lambda s: click.echo(_start_line(s)),
     )
-    # printed on Ctrl-C and signals too: what was sent and what had to be clamped
+    # printed on Ctrl-C and signals too: what was sent, what had to be clamped, how far the filter lagged
+    echo_warnings(_deviation_warnings(summary.stats.filter_deviation, filter_name))
     click.echo(_summary_line(summary, calibration))
     click.echo(_rate_line(summary))
     stats = summary.stats

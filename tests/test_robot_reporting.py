@@ -222,3 +222,133 @@ def test_the_pty_device_answers_like_the_device(repo):
         reply = _ask(dev, dynamixel_read(dxl.channels[0], 132, 4), 15)
         assert len(reply) == 15 and reply[7] == 0x55 and reply[8] == 0  # a status packet, no error
         assert int.from_bytes(reply[9:13], "little") == 2048  # Present Position: the centre by default
+
+
+# ---------------------------------------------------------------- the filter's deviation (issue 14 item 5)
+
+
+def _decode(cal, values):
+    """Joint angles [rad] (n,) of one frame as the device got it: {channel: device units}."""
+    return np.array([j.to_angle(values[j.channel]) for j in cal.joints])
+
+
+def _half_unit_deg(cal):
+    """Half a device unit [deg] (the largest on any joint): how far the wire's rounding moves a pose."""
+    return max(abs(math.degrees(j.to_angle(1.0) - j.to_angle(0.0))) for j in cal.joints) / 2.0
+
+
+def _fast_take(cal, n_frames=48, fps=24.0):
+    """A take faster than the default filter: j0 swings ±60° at 2 Hz (754°/s peak), j1 jumps 40° halfway."""
+    t = np.arange(n_frames) / fps
+    a = np.tile(cal.rest_rad, (n_frames, 1))
+    a[:, 0] = np.radians(60.0) * np.sin(2 * np.pi * 2.0 * t)
+    a[n_frames // 2 :, 1] += np.radians(40.0)
+    return t, a
+
+
+def _sim_bridge(repo, **kw):
+    clock = FakeClock(100.0)
+    cal = load_calibration(repo / CAL)
+    model = make_device_model("ascii", cal.channels)
+    port = SimulatedPort(model, clock, 115200, report_queue=False)
+    bridge = Bridge(cal, "ascii", lambda: port, clock=clock, sleep=clock.sleep, **kw)
+    return clock, cal, model, bridge
+
+
+def test_the_bridge_reports_the_deviation_of_the_frames_sent_from_the_requests(repo):
+    clock, cal, model, bridge = _sim_bridge(repo, ease_s=0.0)
+    times, take = _fast_take(cal)
+    bridge.start(initial_rad=take[0], thread=False)
+    bridge.run_for(0.3)  # the move to the start set-point: not a submitted request, not compared
+    assert bridge.stats.filter_deviation.frames == 0 and bridge.stats.frames_sent > 0
+    first = []  # frames_sent when frame i was submitted: frames from there on were made toward frame i
+    t0 = clock()
+    for i, pose in enumerate(take):
+        bridge.run_for(t0 + times[i] - clock())
+        first.append(bridge.stats.frames_sent)
+        bridge.submit(pose)
+    bridge.run_for(1.0 / 24.0)
+    live = bridge.stats
+    first.append(live.frames_sent)
+    bridge.run_for(0.1)  # let the last frames reach the device
+    # the test's own recomputation: each frame the device applied (its sequence number = the
+    # order sent), decoded from device units, against the CSV frame it was sent toward
+    by_seq = {a.seq: _decode(cal, a.values) for a in model.applied}
+    devs = []
+    for i in range(len(take)):
+        request = np.clip(take[i], cal.lower_rad, cal.upper_rad)
+        for seq in range(first[i], first[i + 1]):
+            devs.append(math.degrees(np.max(np.abs(by_seq[seq] - request))))
+    devs = np.array(devs)
+    rounding = _half_unit_deg(cal)
+    dev = live.filter_deviation
+    assert dev.frames == len(devs) == first[-1] - first[0] > 40
+    assert dev.mean_deg == pytest.approx(devs.mean(), abs=rounding)
+    assert dev.max_deg == pytest.approx(devs.max(), abs=rounding)
+    assert live.filter_deviation_mean_deg == dev.mean_deg and live.filter_deviation_max_deg == dev.max_deg
+    assert live.filter_deviation_frames == dev.frames
+    assert devs.max() > 30.0  # the default filter cannot follow this take
+    assert np.sum(devs > 5.0 + rounding) <= dev.over_bound <= np.sum(devs > 5.0 - rounding)
+    assert dev.bound_deg == 5.0 and dev.max_joint in cal.joint_names
+    # a hold (no request for hold_timeout_s) and the move to rest are not compared
+    bridge.run_for(1.5)
+    held = bridge.stats
+    assert held.holds == 1 and held.frames_sent - live.frames_sent >= 70
+    assert held.filter_deviation.frames - dev.frames <= int(0.5 * 50) + 2  # only until the hold
+    assert bridge.stop(rest=True).filter_deviation == held.filter_deviation
+
+
+def test_an_eased_start_is_compared_with_the_request_not_the_eased_set_point(repo):
+    clock, cal, model, bridge = _sim_bridge(repo)  # ASCII: start pose unknown, eased at <= 20°/s
+    bridge.start(thread=False)
+    assert bridge.stats.start_pose == "assumed rest"
+    request = cal.rest_rad + np.radians([60.0, 0.0, 0.0, 0.0, 0.0])
+    bridge.submit(request)
+    first = bridge.stats.frames_sent
+    bridge.submit(request)  # keeps the request fresh (no hold)
+    for _ in range(10):
+        bridge.run_for(0.1)
+        bridge.submit(request)
+    stats = bridge.stats
+    bridge.run_for(0.1)
+    devs = np.array(
+        [
+            math.degrees(np.max(np.abs(_decode(cal, a.values) - request)))
+            for a in model.applied
+            if first <= a.seq < stats.frames_sent
+        ]
+    )
+    dev = stats.filter_deviation
+    assert dev.frames == len(devs) > 40
+    assert dev.mean_deg == pytest.approx(devs.mean(), abs=_half_unit_deg(cal))
+    assert dev.mean_deg > 40.0  # 1 s at 20°/s: 40° to go at least; the eased point itself is ~0° away
+    bridge.stop(rest=False)
+
+
+def test_a_bridge_refuses_a_deviation_bound_that_is_not_positive(repo):
+    from erik.errors import ParameterError
+
+    cal = load_calibration(repo / CAL)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ParameterError) as info:
+            Bridge(cal, deviation_bound_deg=bad)
+        assert str(info.value).startswith("deviation_bound_deg must be a finite number of degrees > 0, got ")
+
+
+def test_the_summary_says_when_nothing_was_compared_and_warns_over_the_bound(repo):
+    from erik.robot.stats import FilterDeviation
+
+    cli = _cli()
+    assert cli._deviation_part(FilterDeviation()) == (
+        "motion filter: no frame was sent toward a requested pose (no deviation to measure)"
+    )
+    assert cli._deviation_warnings(FilterDeviation(frames=10, mean_deg=1.0, max_deg=4.0), "Heavy") == ()
+    dev = FilterDeviation(frames=10, mean_deg=6.0, max_deg=12.345, max_t_s=1.5, max_joint="j0_Y", over_bound=3)
+    assert cli._deviation_part(dev) == (
+        "motion filter: deviation from the requested poses 6.00° mean / 12.35° max over 10 frames, 3 over the bound 5°"
+    )
+    (warning,) = cli._deviation_warnings(dev, "Heavy")
+    assert warning.startswith(
+        "3 of 10 frames sent deviate more than 5° from the requested poses (worst 12.35° on j0_Y at t=1.50 s): "
+        "the motion filter 'Heavy' cannot follow the animation there"
+    )

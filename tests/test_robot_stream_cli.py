@@ -1,6 +1,7 @@
 """``erik stream``: dry run, a real run against the fake device, USD input, bad input."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -147,4 +148,106 @@ def test_dry_run_of_a_single_frame_with_loops(repo, tmp_path, capsys, loops):
     code = main(["stream", str(path), "--calibration", str(repo / CAL), "--dry-run", "--loops", loops])
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    assert captured.out.splitlines()[-1] == "dry run: 1 frames at 50 Hz; no requested value needed clamping"
+    # issue 14 item 5: the line now ends with the filter's deviation (one frame, at its request)
+    assert captured.out.splitlines()[-1] == (
+        "dry run: 1 frames at 50 Hz; no requested value needed clamping; motion filter: deviation from the "
+        "requested poses 0.00° mean / 0.00° max over 1 frames, 0 over the bound 5°"
+    )
+
+
+# ---------------------------------------------------------------- the filter's deviation (issue 14 item 5)
+
+_DEVIATION = re.compile(
+    r"motion filter: deviation from the requested poses ([\d.]+)° mean / ([\d.]+)° max "
+    r"over (\d+) frames, (\d+) over the bound 5°"
+)
+
+
+def _half_unit_deg(cal):
+    """Half a device unit [deg] (the largest on any joint): the wire's rounding of a pose."""
+    return max(abs(math.degrees(j.to_angle(1.0) - j.to_angle(0.0))) for j in cal.joints) / 2.0
+
+
+def _reported(text):
+    m = _DEVIATION.search(text)
+    assert m, text
+    return float(m[1]), float(m[2]), int(m[3]), int(m[4])
+
+
+def _check(reported, devs, rounding):
+    """The reported (mean, max, frames, over) against the test's own per-frame deviations [deg]."""
+    mean, worst, frames, over = reported
+    tol = rounding + 0.005  # the wire's rounding, and the 2 decimals printed
+    assert frames == len(devs)
+    assert mean == pytest.approx(devs.mean(), abs=tol) and worst == pytest.approx(devs.max(), abs=tol)
+    assert np.sum(devs > 5.0 + rounding) <= over <= np.sum(devs > 5.0 - rounding)
+
+
+def test_dry_run_reports_the_deviation_of_a_take_the_filter_cannot_follow(repo, tmp_path, capsys):
+    cal = load_calibration(repo / CAL)
+    times = np.arange(36) / 24.0
+    angles = np.tile(cal.rest_rad, (36, 1))
+    angles[:, 0] = np.radians(70.0) * np.sin(2 * np.pi * 1.5 * times)  # 660°/s peak; the filter: 65°/s
+    angles[12:, 1] = np.radians(-30.0)
+    path = tmp_path / "fast.csv"
+    write_robot_csv(path, times, angles, cal.joint_names, degrees=True)
+    code = main(["stream", str(path), "--calibration", str(repo / CAL), "--dry-run"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    frames = [ln for ln in captured.out.splitlines() if ln.startswith("t=")]
+    # the test's own recomputation: each printed frame decoded from device units, against the
+    # CSV frame at or before its output time k / 50 Hz (what the player would be on)
+    _, t_csv, a_csv = read_robot_csv(path)
+    devs = []
+    for k, ln in enumerate(frames):
+        _, values = parse_ascii_line(ln.split()[-1].encode())
+        by_channel = dict(zip(sorted(cal.channels), values, strict=True))
+        x = np.array([j.to_angle(by_channel[j.channel]) for j in cal.joints])
+        i = int(np.nonzero(t_csv <= k / 50.0 + 1e-9)[0][-1])
+        devs.append(math.degrees(np.max(np.abs(x - np.clip(a_csv[i], cal.lower_rad, cal.upper_rad)))))
+    devs = np.array(devs)
+    reported = _reported(captured.out.splitlines()[-1])
+    _check(reported, devs, _half_unit_deg(cal))
+    assert devs.max() > 30.0 and reported[3] > 0
+    warning = f"erik: warning: {reported[3]} of {len(devs)} frames sent deviate more than 5° from the requested poses"
+    assert captured.err.startswith(warning), captured.err
+    assert f"(worst {reported[1]:.2f}° on j0_Y at t=" in captured.err and "--speed" in captured.err
+
+
+def test_a_live_stream_reports_the_deviation_of_the_frames_the_device_received(repo, tmp_path, capsys):
+    pytest.importorskip("serial")
+    from erik.robot.fake import FakeDevice
+    from erik.robot.pipeline import FramePipeline
+
+    dxl = repo / "assets/robot/erik-c5-dynamixel.calibration.toml"
+    cal = load_calibration(dxl)
+    ticks = {j.channel: int(round(j.to_device(r))) for j, r in zip(cal.joints, cal.rest_rad, strict=True)}
+    a = np.array([j.to_angle(ticks[j.channel]) for j in cal.joints])  # the pose the device reports at start
+    b = a + np.radians([60.0, -30.0, 0.0, 0.0, 0.0])
+    times = np.arange(24) / 24.0
+    angles = np.vstack([a, np.tile(b, (23, 1))])  # a step of 60°: the default filter needs > 1 s
+    path = tmp_path / "step.csv"
+    write_robot_csv(path, times, angles, cal.joint_names)
+    # the step is visible on the wire: the first frame toward b is > 2 ticks from a
+    step = FramePipeline(cal, "dynamixel", 50.0, initial_rad=a).step(b)[1]
+    assert np.max(np.abs(step - np.array([ticks[c] for c in cal.channels]))) > 2
+    with FakeDevice("dynamixel", channels=cal.channels, positions=ticks) as dev:
+        args = ["stream", str(path), "--calibration", str(dxl), "--protocol", "dynamixel", "--port", dev.path]
+        code = main([*args, "--no-rest"])
+        out = capsys.readouterr()
+        sent = int(next(ln for ln in out.out.splitlines() if "frames sent;" in ln).split()[0])
+        dev.wait_for(sent)
+        frames = dev.snapshot()
+    assert code == 0, out.err
+    assert "start: start pose read from the device" in out.out and dev.bad_frames == 0 and len(frames) == sent
+    reported = _reported(out.out)
+    # the test's own recomputation: the last `frames` frames the device received were sent
+    # while the player was on the CSV (--no-rest: nothing after it); those still at a's ticks
+    # were made toward a (the first CSV frame), the rest toward b
+    rows = np.array([[j.to_angle(f.values[j.channel]) for j in cal.joints] for f in frames[-reported[2] :]])
+    at_a = np.all(np.abs(rows - a) < 1e-9, axis=1)
+    n_a = int(np.argmin(at_a)) if not at_a.all() else len(at_a)
+    assert not at_a[n_a:].any()  # once the robot left a, it never came back to it
+    devs = np.degrees(np.max(np.abs(rows - np.where(np.arange(len(rows))[:, None] < n_a, a, b)), axis=1))
+    _check(reported, devs, _half_unit_deg(cal))
+    assert reported[1] > 50.0 and "erik: warning: " in out.err and "cannot follow the animation" in out.err

@@ -52,11 +52,11 @@ from ..motion_filter import DEFAULT_PRESET, DEFAULT_RATE_HZ, FilterParams
 from .calibration import Calibration
 from .feedback import make_feedback
 from .flow import FlowControl
-from .output import Ease, FrameCallback, OutputLoop, Shared
-from .pipeline import FilterSpec, FramePipeline, ProtocolSpec, check_pose
+from .output import FrameCallback, OutputLoop, Shared
+from .pipeline import FilterSpec, FramePipeline, ProtocolSpec, check_bridge_args, check_pose
 from .port import PortSpec, SerialLike, check_link_capacity, close_quietly, open_port
 from .startup import StartPlan, plan_start, read_pose, remember_pose, remembered_pose
-from .stats import COUNTERS, BridgeStats
+from .stats import COUNTERS, DEFAULT_DEVIATION_BOUND_DEG, BridgeStats, DeviationMeter, RecordingEase, RequestFollower
 from .timing import Backoff
 
 __all__ = ["STOP_TIMEOUT_MAX_S", "Bridge", "BridgeStats", "FrameCallback", "FramePipeline"]
@@ -96,6 +96,8 @@ class Bridge:
         ease_velocity_deg_s, ease_s: Without a known start pose, the set-point moves at most
             this fast [°/s] for this long [s] after ``start`` (ease_s = 0: no easing).
         read_timeout_s: How long ``start`` waits for the device's pose [s].
+        deviation_bound_deg: Frames farther than this [deg] from their request are counted
+            (``stats.filter_deviation``, erik.robot.stats).
     """
 
     def __init__(
@@ -118,23 +120,11 @@ class Bridge:
         ease_velocity_deg_s: float = 20.0,
         ease_s: float = 5.0,
         read_timeout_s: float = 0.25,
+        deviation_bound_deg: float = DEFAULT_DEVIATION_BOUND_DEG,
     ) -> None:
-        rate = float(rate_hz)
-        if not (math.isfinite(rate) and 1.0 <= rate <= 1000.0):
-            raise ParameterError(f"rate_hz must be between 1 and 1000 Hz, got {rate_hz!r}")
-        hold = float(hold_timeout_s)
-        if not (math.isfinite(hold) and hold > 0.0):
-            raise ParameterError(f"hold_timeout_s must be > 0 s, got {hold_timeout_s!r}")
-        b0, b1 = (float(b) for b in backoff_s)
-        if not (0.0 < b0 <= b1):
-            raise ParameterError(f"backoff_s must be (first, maximum) with 0 < first <= maximum, got {backoff_s!r}")
-        stall = max(0.1, 4.0 / rate) if stall_timeout_s is None else float(stall_timeout_s)
-        if not (math.isfinite(stall) and stall > 0.0):
-            raise ParameterError(f"stall_timeout_s must be > 0 s, got {stall_timeout_s!r}")
-        if not (ease_velocity_deg_s > 0 and ease_s >= 0 and math.isfinite(ease_s)):
-            raise ParameterError(
-                f"ease: velocity must be > 0 °/s, time >= 0 s, got {ease_velocity_deg_s!r}, {ease_s!r}"
-            )
+        rate, hold, (b0, b1), stall = check_bridge_args(
+            rate_hz, hold_timeout_s, backoff_s, stall_timeout_s, ease_velocity_deg_s, ease_s
+        )
         self._pipeline_args = (calibration, protocol, rate, filter_params)
         # build once now so that a bad protocol / calibration fails at construction
         self._pipeline = FramePipeline(calibration, protocol, rate, filter_params)
@@ -154,6 +144,7 @@ class Bridge:
         self._max_in_flight = int(max_in_flight)
         self._ease = (math.radians(float(ease_velocity_deg_s)), float(ease_s))
         self._read_timeout_s = float(read_timeout_s)
+        self._meter = DeviationMeter(calibration.joint_names, deviation_bound_deg)
         if port is not None:
             extra = _ACK_BYTES.get(self.protocol.name, 0)
             check_link_capacity(self.protocol, calibration, rate, self._baudrate, extra)
@@ -239,6 +230,8 @@ class Bridge:
         t_start = self._clock()
         self._t_start = t_start
         spec = self._port_spec
+        self._meter.reset()
+        follower = RequestFollower(self._meter, sh, sh.request, self._on_frame)  # the filter's deviation
         self._loop = OutputLoop(
             sh,
             pipe,
@@ -251,10 +244,11 @@ class Bridge:
             flow=flow,
             feedback=feedback,
             t_start=t_start,
-            on_frame=self._on_frame,
-            ease=None if ease is None else Ease(plan.pose.copy(), ease, t_start + self._ease[1]),
+            on_frame=follower,
+            ease=None if ease is None else RecordingEase(plan.pose.copy(), ease, t_start + self._ease[1]),
             after_ease=limits_after,
         )
+        follower.loop = self._loop
         if thread:
             self._thread = threading.Thread(target=self._run, name="erik-robot-bridge", daemon=True)
             self._thread.start()
@@ -377,6 +371,7 @@ class Bridge:
             "start_pose": self._plan.source,
             "start_note": self._plan.note,
             "stop_timed_out": self._stop_timed_out,
+            "filter_deviation": self._meter.snapshot(),
         }
         if flow is not None:
             counts["frames_acked"] = flow.acked
