@@ -44,6 +44,7 @@ import math
 from ._erik_base import G_AXIS, Chain, Scratch, aim_of, geo_vec
 from ._erik_refine_eval import error_flat, fk_flat, predict
 from ._jit import njit
+from ._types import FloatArray
 from .hyperparameters import KernelParams
 from .rotations import Quat, qaa, qconj, qdist, qdot, qfrom_array, qmul, qrot
 
@@ -147,11 +148,12 @@ def _solve3(
 
 
 @njit(inline="always")
-def _directions(s: Scratch, r: tuple[float, float, float]) -> float:
-    """−J⁺r into ``fQ[:, 0]`` and −(I − J⁺J) g into ``fQ[:, 2]`` over the free joints
-    (``fQ[:, 3]``); returns |(I − J⁺J) g|² + |r|² (0 at a stationary point)."""
-    n = s.th.shape[0]
-    J, F = s.fT, s.fQ
+def _directions(J: FloatArray, F: FloatArray, r: tuple[float, float, float]) -> float:
+    """−J⁺r into ``F[:, 0]`` and −(I − J⁺J) g into ``F[:, 2]`` over the free joints
+    (``F[:, 3]``), J = ``s.fT`` and F = ``s.fQ`` (n, 4); returns |(I − J⁺J) g|² + |r|²
+    (0 at a stationary point). Arrays, not the bundle: inlined into a loop, a bundle
+    argument costs the reference counting of its 19 arrays per pass."""
+    n = J.shape[0]
     a00 = a01 = a02 = a11 = a12 = a22 = DAMP
     a01 = a02 = a12 = 0.0
     b0 = b1 = b2 = 0.0
@@ -183,23 +185,25 @@ def _directions(s: Scratch, r: tuple[float, float, float]) -> float:
 
 
 @njit(inline="always")
-def _plan(chain: Chain, s: Scratch, r: tuple[float, float, float], eta: float) -> float:
+def _plan(
+    lim: FloatArray, th: FloatArray, J: FloatArray, F: FloatArray, r: tuple[float, float, float], eta: float
+) -> float:
     """The step's directions with the active set: a joint at a limit whose step
-    −J⁺r + η·(null part) points outward is frozen and the directions recomputed."""
-    n = s.th.shape[0]
+    −J⁺r + η·(null part) points outward is frozen and the directions recomputed.
+    ``lim`` (n, 2) [rad], Θ = ``th`` (n,), J = ``s.fT``, F = ``s.fQ`` (``_directions``)."""
+    n = th.shape[0]
     for k in range(n):
-        s.fQ[k, 3] = 1.0
+        F[k, 3] = 1.0
     size = 0.0
     for _ in range(n + 1):
-        size = _directions(s, r)
+        size = _directions(J, F, r)
         changed = False
         for k in range(n):
-            if s.fQ[k, 3] == 0.0:
+            if F[k, 3] == 0.0:
                 continue
-            d = s.fQ[k, 0] + eta * s.fQ[k, 2]
-            th = s.th[k]
-            if (d < 0.0 and th <= chain.lim[k, 0] + AT_LIMIT) or (d > 0.0 and th >= chain.lim[k, 1] - AT_LIMIT):
-                s.fQ[k, 3] = 0.0
+            d = F[k, 0] + eta * F[k, 2]
+            if (d < 0.0 and th[k] <= lim[k, 0] + AT_LIMIT) or (d > 0.0 and th[k] >= lim[k, 1] - AT_LIMIT):
+                F[k, 3] = 0.0
                 changed = True
         if not changed:
             break
@@ -233,7 +237,7 @@ def nullspace_refine(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> 
         e = residual(qt, om)
         _derivatives(chain, prm, s, e)
         r = (e[1], e[2], e[3])
-        if _plan(chain, s, r, eta) < STATIONARY:
+        if _plan(chain.lim, s.th, s.fT, s.fQ, r, eta) < STATIONARY:
             break
         for k in range(n):
             s.fQ[k, 1] = s.th[k]
@@ -273,35 +277,6 @@ RETRY = 1e-6
 PREDICT_SLACK = 1e-12
 
 
-@njit(inline="always")
-def _trial(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, k: int, a: float) -> float:
-    """Combined error of Θ with joint k at angle a [rad] (frames of k and below updated)."""
-    s.th[k] = a
-    fk_flat(chain, s.th, s.Q, s.Om, s.pos, k)
-    return error_flat(chain, prm, tau, s)
-
-
-@njit(inline="always")
-def _try_joint(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, k: int, h: float, cur: float) -> float:
-    """Try joint k at ±h (clipped into its limits); keep the first that lowers the error.
-
-    Returns the new error (``cur`` unchanged, and Θ restored, when neither helps).
-    """
-    lo = chain.lim[k, 0]
-    hi = chain.lim[k, 1]
-    old = s.th[k]
-    for c in range(2):
-        a = min(max(old + (h if c == 0 else -h), lo), hi)
-        if a == old or predict(chain, prm, tau, s, k, a) >= cur + PREDICT_SLACK:
-            continue
-        e = _trial(chain, prm, tau, s, k, a)
-        if e < cur:
-            return e
-        s.th[k] = old
-        fk_flat(chain, s.th, s.Q, s.Om, s.pos, k)
-    return cur
-
-
 @njit
 def certify(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
     """Coordinate pattern search ending at the resolution ``STEP_MIN``: per joint a step h
@@ -311,13 +286,30 @@ def certify(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
     step of ±``STEP_MIN`` on any joint lowers the error (issue 12's certification).
     Returns the combined error of Θ = ``s.th`` (frames current)."""
     n = s.th.shape[0]
+    lim = chain.lim
     cur = error_flat(chain, prm, tau, s)
     s.step[:] = STEP_MIN
     for _ in range(MAX_SWEEPS):
         found = False
         for k in range(n):
             h = s.step[k]
-            e = _try_joint(chain, prm, tau, s, k, h, cur)
+            old = s.th[k]
+            e = cur
+            # joint k at +h, then −h (clipped into its limits), each scored by predict()
+            # first; the first that lowers the error is kept (written out here: a helper
+            # taking the bundles costs their reference counting per call)
+            for c in range(2):
+                a = min(max(old + (h if c == 0 else -h), lim[k, 0]), lim[k, 1])
+                if a == old or predict(chain, prm, tau, s, k, a) >= cur + PREDICT_SLACK:
+                    continue
+                s.th[k] = a
+                fk_flat(chain, s.th, s.Q, s.Om, s.pos, k)
+                e = error_flat(chain, prm, tau, s)
+                if e < cur:
+                    break
+                s.th[k] = old
+                fk_flat(chain, s.th, s.Q, s.Om, s.pos, k)
+                e = cur
             if e < cur:
                 cur = e
                 found = True
