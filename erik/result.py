@@ -17,7 +17,6 @@ STATUS_TIME_BUDGET = "time_budget"  # wall-clock budget exhausted
 STATUSES = (STATUS_CONVERGED, STATUS_MAX_ITERATIONS, STATUS_STUCK, STATUS_TIME_BUDGET)
 
 _new = object.__new__
-_setattr = object.__setattr__
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,23 +68,23 @@ class Result:
     ) -> Result:
         """A Result from a fresh, read-only float64 array (n,) that no one else writes
         (taken as it is, not copied) and Python numbers: the solver's fast path, with no
-        ``__post_init__`` copy; the instance is as frozen as one built by the constructor."""
+        ``__post_init__`` copy; the instance is as frozen as one built by the constructor.
+
+        The fields are stored into the instance's own ``__dict__`` one by one (its
+        key-sharing dict, as the constructor leaves it): ≈ 30 % cheaper than assigning a
+        new ``__dict__`` (``benchmarks/call_entry.py``).
+        """
         r = _new(cls)
-        _setattr(
-            r,
-            "__dict__",
-            {
-                "angles": angles,
-                "error": error,
-                "orientation_error": orientation,
-                "posture_error": posture,
-                "iterations": iterations,
-                "converged": converged,
-                "status": status,
-                "literal_orientation_error": literal,
-                "half_turn_used": half_turn,
-            },
-        )
+        d = r.__dict__
+        d["angles"] = angles
+        d["error"] = error
+        d["orientation_error"] = orientation
+        d["posture_error"] = posture
+        d["iterations"] = iterations
+        d["converged"] = converged
+        d["status"] = status
+        d["literal_orientation_error"] = literal
+        d["half_turn_used"] = half_turn
         return r
 
 

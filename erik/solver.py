@@ -31,7 +31,7 @@ from .solver_call import make_call
 # the fast path of ``Solver.solve`` takes exactly these (anything else is validated in full)
 _NDARRAY = np.ndarray
 _F64 = np.dtype(np.float64)
-_UNIT_STRIDE = (8,)  # 1-D and contiguous
+_make_result = Result._make  # bound once (a classmethod binds on every attribute read)
 _ROWS = 32  # rows per block of Result arrays (a kept Result keeps its block: 32 · n · 8 bytes)
 
 
@@ -154,16 +154,16 @@ class Solver:
                 wrong shape, non-finite, complex or boolean.
         """
         t, p, v = target_wxyz, posture_angles, previous
-        # the fast path (issue 12 item 5): float64 1-D arrays of unit stride go to the
+        # the fast path (issue 12 item 5): float64 1-D arrays (any stride) go to the
         # compiled call as they are; erik.solver_call checks lengths, unit length and
-        # finiteness and refuses (code < 0) what needs the full validation
+        # finiteness and refuses (code < 0) what needs the full validation. numba's entry
+        # point checks neither dtype nor dimensions: these tests are what keeps it safe.
         if (
             type(t) is _NDARRAY
             and type(p) is _NDARRAY
             and t.dtype is _F64
             and p.dtype is _F64
-            and t.strides == _UNIT_STRIDE
-            and p.strides == _UNIT_STRIDE
+            and t.ndim == p.ndim == 1
         ):
             try:
                 angles = self._pop()
@@ -172,14 +172,14 @@ class Solver:
                 angles = self._pop()
             if v is None:
                 code, e, o, q, it, lit, half = self._call(self._box, t, p, p, False, False, angles)
-            elif type(v) is _NDARRAY and v.dtype is _F64 and v.strides == _UNIT_STRIDE:
+            elif type(v) is _NDARRAY and v.dtype is _F64 and v.ndim == 1:
                 code, e, o, q, it, lit, half = self._call(self._box, t, p, v, True, False, angles)
             else:
                 code = -1
             if code >= 0:
                 if not JIT_ENABLED:
                     angles.setflags(write=False)
-                return Result._make(angles, e, o, q, it, code == 0, STATUSES[code], lit, half)
+                return _make_result(angles, e, o, q, it, code == 0, STATUSES[code], lit, half)
         return self._solve_checked(t, p, v)
 
     def _solve_checked(self, target_wxyz: ArrayLike, posture_angles: ArrayLike, previous: ArrayLike | None) -> Result:

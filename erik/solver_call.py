@@ -1,31 +1,43 @@
 """The compiled call of one ``erik.Solver.solve``: the lean path of issue 12 item 5.
 
-``Solver.solve`` makes one call into compiled code per solve. What numba charges per
-call is mostly *unboxing*: every array of every named bundle passed from Python costs a
-meminfo allocation (≈ 75 ns each; ``Chain``, ``Lut`` and ``Scratch`` hold 26 arrays,
-≈ 2 µs a call, measured with ``benchmarks/call_path.py``'s step timings). So the bundles
-of one Solver live in one ``Bundle`` — a numba StructRef when compiled (unboxed as a
-single pointer), a plain named tuple as Python — and ``solve_call`` takes that, the
-caller's target, posture and previous arrays, and does in compiled code what cost
-microseconds as numpy calls: the target's unit-length check and its normalisation
-(the very operations of ``erik.inputs.unit_rows``, so a batch sees the same bits), the
-shape checks, the copies into the scratch frames, the solve (``erik_solve``,
-finiteness checks included) and the copy of the solution into the caller's fresh
-array (cheaper than boxing an array numba allocated: ≈ 0.3 µs a call).
+``Solver.solve`` makes one call into compiled code per solve, and what numba charges for
+crossing into it is mostly *unboxing* (``benchmarks/call_entry.py``, empty compiled
+bodies given the very argument types, 2026-12-15): the ``Dispatcher`` resolving the
+type of every argument on every call ≈ 1.9 µs; the named bundles (``Chain``, ``Lut``,
+``KernelParams``, ``Scratch``: 26 arrays, each a meminfo to make) unboxed field by field
+≈ 3.3 µs even without dispatch; one StructRef and four arrays through the compiled
+entry point ≈ 0.5 µs (no argument at all: 0.04 µs). So:
+
+* the bundles of one Solver live in one ``Bundle`` — a numba StructRef when compiled
+  (unboxed as a single pointer), a plain named tuple as Python;
+* ``make_call`` compiles ``solve_call`` for one explicit signature (target, posture and
+  previous float64 1-D of any stride, ``out`` contiguous) and hands out its entry point,
+  which the Solver calls directly (no dispatch); ``cache=True`` holds, so a fresh
+  process loads it from disk (``tests/test_jit_cache.py``);
+* ``solve_call`` does in compiled code what cost microseconds as numpy calls: the
+  target's unit-length check and its normalisation (the very operations of
+  ``erik.inputs.unit_rows``, so a batch sees the same bits), the length checks, the
+  copies into the scratch frames, the solve (``erik_solve``, finiteness checks
+  included) and the copy of the solution into the caller's fresh array (cheaper than
+  boxing an array numba allocated: ≈ 0.3 µs);
+* it calls ``erik_solve`` with ``has_prev`` as a constant in each branch, so numba
+  compiles it for ``Literal[bool]`` — the False one is the specialisation the batch
+  kernel runs (``erik._erik_batch``), without the continuity branches: ≈ 0.8 µs less
+  per paper-mode call than passing the run-time bool on.
 
 A call it cannot take (wrong length, a target off unit length or not finite) comes
 back with ``REFUSED``, a non-finite posture or previous with ``CODE_BAD_POSTURE`` /
 ``CODE_BAD_PREVIOUS``: the Solver then runs its full validation, which raises the
 error message (or, in the narrow band where the two tolerances differ, solves).
+The Solver's own tests (type, dtype, ``ndim``) come first: numba's entry point checks
+neither dtype nor dimensions.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple, cast
-
-import numpy as np
+from typing import Any, NamedTuple, cast
 
 from ._erik_base import ST_HALF_TURN, ST_LITERAL, Chain, Lut, Scratch
 from ._erik_pipeline import erik_solve
@@ -65,7 +77,7 @@ def solve_call(
     checked: bool,
     out: FloatArray,
 ) -> CallOutput:
-    """One solve from the caller's arrays (float64, contiguous, never written).
+    """One solve from the caller's arrays (float64, 1-D, any stride, never written).
 
     Args:
         box: the Solver's ``Bundle``.
@@ -73,7 +85,7 @@ def solve_call(
             else checked here (within ``FAST_TOLERANCE`` of unit length, finite) and
             normalised as ``erik.inputs.unit_rows`` does.
         posture: Ψ (n,) [rad]; previous: (n,) [rad], read only when ``has_prev``.
-        out: (n,) float64, receives the solution Θ [rad] (``s.best``).
+        out: (n,) float64 contiguous, receives the solution Θ [rad] (``s.best``).
     Returns:
         ``(code, combined, orientation, posture error, iterations, literal orientation
         error, half-turn used)`` (``erik._erik_base.literal_orientation``): the ``CODE_*``
@@ -99,10 +111,15 @@ def solve_call(
         tg[3] = z / nn
     for k in range(n):
         s.posture[k] = posture[k]
+    # has_prev as a constant: numba compiles erik_solve once per value (Literal[bool]),
+    # the False one the very specialisation the batch kernel runs (erik._erik_batch),
+    # without the continuity branches (≈ 0.8 µs a paper-mode call, benchmarks/call_entry.py)
     if has_prev:
         for k in range(n):
             s.previous[k] = previous[k]
-    code = erik_solve(box.chain, box.lut, box.prm, s, has_prev)
+        code = erik_solve(box.chain, box.lut, box.prm, s, True)
+    else:
+        code = erik_solve(box.chain, box.lut, box.prm, s, False)
     if code < 0:
         return code, 0.0, 0.0, 0.0, 0, 0.0, False
     for k in range(n):
@@ -135,21 +152,22 @@ if JIT_ENABLED:
 def make_call(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch) -> tuple[Bundle, Callable[..., CallOutput]]:
     """The bundle and the callable of ``solve_call`` for one Solver.
 
-    Compiled: a StructRef bundle and the compiled entry point of ``solve_call`` for
-    float64 contiguous 1-D arrays, called without numba's per-call type dispatch (the
-    dispatcher is called once, which compiles or loads the cache). Plain Python: a
-    ``Bundle`` and ``solve_call`` itself.
+    Compiled: a StructRef bundle and the compiled entry point of ``solve_call`` for one
+    explicit signature (target, posture and previous float64 1-D of any stride, ``out``
+    contiguous), called without numba's per-call type dispatch; ``Dispatcher.compile``
+    loads it from the on-disk cache when it is there. Plain Python: a ``Bundle`` and
+    ``solve_call`` itself.
     """
     if not JIT_ENABLED:
         return Bundle(chain, lut, prm, s), solve_call
     box = cast(Bundle, _new_bundle(chain, lut, prm, s))  # same fields, read the same way
-    v = np.zeros(s.posture.shape[0])
-    t = np.array([1.0, 0.0, 0.0, 0.0])
-    args = (box, t, v, v, False, False, np.empty_like(v))
-    dispatcher = cast(object, solve_call)
-    dispatcher(*args)  # type: ignore[operator]
-    want = tuple(dispatcher.typeof_pyval(a) for a in args)  # type: ignore[attr-defined]
-    for sig, res in dispatcher.overloads.items():  # type: ignore[attr-defined]
-        if tuple(sig) == want:
-            return box, cast(Callable[..., CallOutput], res.entry_point)
-    return box, cast(Callable[..., CallOutput], dispatcher)  # pragma: no cover - numba internals changed
+    return box, cast(Callable[..., CallOutput], cast(Any, solve_call).compile(entry_signature(box)))
+
+
+def entry_signature(box: object) -> tuple[object, ...]:
+    """numba argument types of ``solve_call``'s entry point for ``box`` (a compiled ``Bundle``)."""
+    from numba import typeof
+    from numba.core import types
+
+    strided = types.Array(types.float64, 1, "A")
+    return (typeof(box), strided, strided, strided, types.boolean, types.boolean, types.Array(types.float64, 1, "C"))

@@ -172,8 +172,8 @@ def test_twister_with_a_range_outside_pi_is_not_pinned():
 
 
 def test_fast_and_full_call_paths_agree_bit_for_bit():
-    """Issue 12 item 5: well-formed float64 arrays take the compiled fast path; lists,
-    other dtypes, strided and read-only arrays take the full validation; same bits."""
+    """Issue 12 item 5: float64 1-D arrays (contiguous, strided, reversed, read-only)
+    take the compiled fast path; lists and 2-D arrays take the full validation; same bits."""
     sk = erik.preset("C")
     s = Solver(sk)
     P, T = _samples(sk, 12, 7)
@@ -185,6 +185,8 @@ def test_fast_and_full_call_paths_agree_bit_for_bit():
             s.solve(list(t), list(p)),
             s.solve(np.repeat(t, 2)[::2], np.repeat(p, 2)[::2]),  # strided views
             s.solve(t.reshape(1, 4), p),
+            s.solve(t[::-1].copy()[::-1], p[::-1].copy()[::-1]),  # negative strides
+            s.solve(np.stack([t, t], axis=1)[:, 0], np.asfortranarray(np.stack([p, p]))[0]),  # columns
         ]
         ro = t.copy()
         ro.setflags(write=False)
@@ -193,7 +195,9 @@ def test_fast_and_full_call_paths_agree_bit_for_bit():
             assert np.array_equal(r.angles, ref.angles) and r.error == ref.error and r.status == ref.status
         warm_fast = s.solve(t, p, previous=prev)
         warm_full = s.solve(t, p, previous=list(prev))
-        assert np.array_equal(warm_fast.angles, warm_full.angles) and warm_fast.error == warm_full.error
+        warm_strided = s.solve(t, p, previous=np.repeat(prev, 3)[1::3])
+        for r in (warm_full, warm_strided):
+            assert np.array_equal(warm_fast.angles, r.angles) and warm_fast.error == r.error
 
 
 def test_results_are_frozen_read_only_and_independent():

@@ -69,3 +69,44 @@ def test_numba_imported_before_erik_still_caches_in_the_folder_of_this_kernel_ve
     folder = f"numba-{_jit.kernel_digest()}"
     assert pathlib.Path(first.split()[0]).name == folder
     assert folder in second  # the kernel's cache index lives there, not next to its source
+
+
+@pytest.mark.skipif(not _jit.JIT_ENABLED, reason="numba is not installed")
+def test_a_second_process_loads_the_solve_entry_point_from_the_cache():
+    # issue 12 item 5: Solver.solve calls the entry point of one explicit signature of
+    # erik.solver_call.solve_call (erik.solver_call.make_call); a fresh process must load
+    # it (and the bundle's constructor) from numba's cache, not compile it again
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    import erik
+    from erik.solver_call import _new_bundle, solve_call  # type: ignore[attr-defined]
+
+    target, posture = np.array([0.6, 0.0, 0.8, 0.0]), np.array([0.1, -0.2, 0.3, 0.4, 0.0])
+    here = erik.Solver(erik.preset("C")).solve(target, posture)  # compiles or loads: the cache is there
+    assert solve_call.stats.cache_path == _new_bundle.stats.cache_path
+    code = (
+        "import numpy as np, erik\n"
+        "from erik.solver_call import _new_bundle, solve_call\n"
+        "t, p = np.array([0.6, 0.0, 0.8, 0.0]), np.array([0.1, -0.2, 0.3, 0.4, 0.0])\n"
+        "r = erik.Solver(erik.preset('C')).solve(t, p)\n"
+        "for f in (solve_call, _new_bundle):\n"
+        "    print(sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()))\n"
+        "print(r.error.hex(), *(a.hex() for a in r.angles))\n"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": numba_cache_dir()}  # the folder this process used
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    lines = out.stdout.splitlines()
+    for line in lines[:2]:
+        hits, misses = (int(v) for v in line.split())
+        assert hits >= 1 and misses == 0, out.stdout
+    assert lines[2].split() == [here.error.hex(), *(a.hex() for a in here.angles)]  # the same bits
+
+
+def numba_cache_dir() -> str:
+    """The folder numba caches in for this process (``erik._jit`` sets it at import)."""
+    import numba
+
+    return str(numba.config.CACHE_DIR)
