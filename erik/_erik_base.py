@@ -14,7 +14,8 @@ the solution, Ψ (``p*``) the working posture, τ the target orientation and τ�
 direction (the target applied to the end-point's aim axis, +Y for the presets).
 
 The kernels' inputs travel in named bundles: ``Chain`` (the skeleton), ``Lut`` (the
-LALUTs), ``erik.hyperparameters.KernelParams`` and ``Scratch`` (working memory). Geometry
+LALUTs), ``erik.hyperparameters.KernelParams``, ``Scratch`` (working memory) and
+``Frames`` (one set of frames: the solution's or the working posture's). Geometry
 array ``geo`` has shape (n, 6, 3): per joint the rotation axis RA, segment σ,
 segment direction S, parent direction P, OA and POA (``erik.joint_model``), indexed by
 ``G_AXIS`` … ``G_POA``. ``lim`` (n, 2) holds [min, max] [rad]; ``jf`` (n, 2) int64 holds
@@ -116,6 +117,30 @@ class Scratch(NamedTuple):
     box: FloatArray
 
 
+class Frames(NamedTuple):
+    """One set of frames of an n-joint chain: angles ``th`` (n,) [rad], bases ``Q`` and
+    orientations ``Om`` (n, 4) (w, x, y, z), positions ``pos`` (n + 1, 3) (row n: the
+    Superpoint). Views of ``Scratch``: the solution Θ (``solution_frames``) or the working
+    posture Ψ (``posture_frames``); the kernels that move a chain take one."""
+
+    th: FloatArray
+    Q: FloatArray
+    Om: FloatArray
+    pos: FloatArray
+
+
+@njit
+def solution_frames(s: Scratch) -> Frames:
+    """The solution Θ of ``s``: (``th``, ``Q``, ``Om``, ``pos``)."""
+    return Frames(s.th, s.Q, s.Om, s.pos)
+
+
+@njit
+def posture_frames(s: Scratch) -> Frames:
+    """The working posture Ψ of ``s``: (``pth``, ``pQ``, ``pOm``, ``ppos``)."""
+    return Frames(s.pth, s.pQ, s.pOm, s.ppos)
+
+
 @njit
 def make_scratch(n: int) -> Scratch:
     """Fresh ``Scratch`` for a chain of n joints."""
@@ -155,15 +180,16 @@ def geo_vec(geo: FloatArray, k: int, i: int) -> Vec3:
 
 
 @njit
-def fk_from(geo: FloatArray, th: FloatArray, Q: FloatArray, Om: FloatArray, pos: FloatArray, start: int) -> None:
-    """ApplyFK(Θ, k) (§7.1): joints ``start``… from joint ``start``'s basis and position."""
-    fk_from_kernel(geo[:, G_AXIS], geo[:, G_SEG], th, Q, Om, pos, start)
+def fk_from(geo: FloatArray, f: Frames, start: int) -> None:
+    """ApplyFK(Θ, k) (§7.1) on the frames ``f``: joints ``start``… from joint ``start``'s
+    basis and position."""
+    fk_from_kernel(geo[:, G_AXIS], geo[:, G_SEG], f.th, f.Q, f.Om, f.pos, start)
 
 
 @njit
-def fk_all(geo: FloatArray, th: FloatArray, Q: FloatArray, Om: FloatArray, pos: FloatArray) -> None:
-    """ApplyFK(Θ) from the root (SetFrameFromParent with Q_0 = I, ρ_0 = 0)."""
-    fk_kernel(geo[:, G_AXIS], geo[:, G_SEG], th, Q, Om, pos)
+def fk_all(geo: FloatArray, f: Frames) -> None:
+    """ApplyFK(Θ) of the frames ``f`` from the root (SetFrameFromParent with Q_0 = I, ρ_0 = 0)."""
+    fk_kernel(geo[:, G_AXIS], geo[:, G_SEG], f.th, f.Q, f.Om, f.pos)
 
 
 @njit
@@ -202,46 +228,38 @@ def bw_twist(tau: Quat, omega: Quat, axis_local: Vec3) -> float:
 
 
 @njit
-def end_twist(
-    geo: FloatArray,
-    lim: FloatArray,
-    jf: IntArray,
-    th: FloatArray,
-    Q: FloatArray,
-    Om: FloatArray,
-    pos: FloatArray,
-    tau: Quat,
-    sym: bool,
-) -> None:
-    """Set the end-point twister so that its roll matches τ (or τ flipped, SymmetricEndpoint).
+def end_twist(chain: Chain, prm: KernelParams, f: Frames, tau: Quat) -> None:
+    """Set the end-point twister of the frames ``f`` so that its roll matches τ (or τ
+    flipped, SymmetricEndpoint); FK is re-run from the end-point.
 
     Used at the end of BWCD_Solution and CCD (Algorithms 21–22) and by BackwardPhase on
     the end-point (Algorithm 15, lines 6–10). The candidate that ends closer to τ after
     clamping wins (the paper compares |θ'| < |θ|, which ignores the limits).
     """
+    geo, lim, th = chain.geo, chain.lim, f.th
     n = th.shape[0]
     k = n - 1
-    if jf[k, 0] == 0:
+    if chain.jf[k, 0] == 0:
         return
     ax = geo_vec(geo, k, G_AXIS)
-    base = qfrom_array(Q, k)
+    base = qfrom_array(f.Q, k)
     cur = th[k]
     best = cur
     besterr = 1e9
-    ncand = 2 if sym else 1
+    ncand = 2 if prm.symmetric else 1
     for c in range(ncand):
         t = tau
         if c == 1:
             # τ_M · QAA(Ŷ, π): the target flipped about its own aim axis
             t = qmul(tau, qaa(geo_vec(geo, k, G_SDIR), math.pi))
-        cand = safe_angle(lim[k, 0], lim[k, 1], cur + bw_twist(t, qfrom_array(Om, k), ax), True)
+        cand = safe_angle(lim[k, 0], lim[k, 1], cur + bw_twist(t, qfrom_array(f.Om, k), ax), True)
         om = qmul(base, qaa(ax, cand))
         e = qdist(t, om)
         if e < besterr - 1e-12:
             besterr = e
             best = cand
     th[k] = best
-    fk_from(geo, th, Q, Om, pos, k)
+    fk_from(geo, f, k)
 
 
 @njit

@@ -3,16 +3,32 @@
 SafeTwist (Algorithm 12) on the solution and on the warped posture,
 PropagateRollUp (Algorithm 10), LocalSwing with the LALUT (Algorithm 13), FinishForward
 (Algorithm 14), BackwardChildRoll (Algorithm 16) and FinishBackward (Algorithm 18).
-Data layout: ``erik._erik_base``.
+Data layout and the bundles (``Chain``, ``Lut``, ``Scratch``, ``Frames``): ``erik._erik_base``.
 """
 
 from __future__ import annotations
 
 import math
 
-from ._erik_base import G_AXIS, G_PDIR, G_POA, G_SDIR, TINY, bw_twist, end_twist, fk_from, geo_vec
+from ._erik_base import (
+    G_AXIS,
+    G_PDIR,
+    G_POA,
+    G_SDIR,
+    TINY,
+    Chain,
+    Frames,
+    Lut,
+    Scratch,
+    bw_twist,
+    end_twist,
+    fk_from,
+    geo_vec,
+    solution_frames,
+)
 from ._jit import njit
 from ._types import FloatArray, IntArray
+from .hyperparameters import KernelParams
 from .joint_model import lalut_query, latitude, nearest_turn, safe_angle
 from .rotations import (
     Quat,
@@ -47,19 +63,19 @@ def safe_twist(lim: FloatArray, k: int, theta: float) -> float:
 
 
 @njit
-def local_swing(
-    geo: FloatArray, lut_lat: FloatArray, lut_ang: FloatArray, lut_len: IntArray, lim: FloatArray, k: int, t_local: Vec3
-) -> tuple[float, float]:
-    """LocalSwing (Algorithm 13): SafeAngle(LALUT(TargetLatitude(k, t))) for both hemispheres.
+def local_swing(chain: Chain, lut: Lut, k: int, t_local: Vec3) -> tuple[float, float]:
+    """LocalSwing (Algorithm 13): SafeAngle(LALUT(TargetLatitude(k, t))) for both hemispheres,
+    ``t_local`` the target segment direction in joint k's basis.
 
     Returns the angle of the latitude's own hemisphere and the one of the other
     hemisphere (BackwardPhase, lines 14–16, chooses between them).
     """
+    geo, lim = chain.geo, chain.lim
     pdir = geo_vec(geo, k, G_PDIR)
     lam = latitude(t_local, pdir, geo_vec(geo, k, G_POA))
     goal = vdot(t_local, pdir)
-    a0 = safe_angle(lim[k, 0], lim[k, 1], _refine(geo, k, lalut_query(lut_lat, lut_ang, lut_len, k, lam), goal), False)
-    a1 = safe_angle(lim[k, 0], lim[k, 1], _refine(geo, k, lalut_query(lut_lat, lut_ang, lut_len, k, -lam), goal), False)
+    a0 = safe_angle(lim[k, 0], lim[k, 1], _refine(geo, k, lalut_query(lut.lat, lut.ang, lut.len, k, lam), goal), False)
+    a1 = safe_angle(lim[k, 0], lim[k, 1], _refine(geo, k, lalut_query(lut.lat, lut.ang, lut.len, k, -lam), goal), False)
     return a0, a1
 
 
@@ -91,21 +107,14 @@ def _refine(geo: FloatArray, k: int, a: float, goal: float) -> float:
 
 
 @njit
-def best_swing(
-    geo: FloatArray,
-    lut_lat: FloatArray,
-    lut_ang: FloatArray,
-    lut_len: IntArray,
-    lim: FloatArray,
-    k: int,
-    basis: Quat,
-    d_world: Vec3,
-) -> float:
-    """The swing angle whose segment direction comes closest to world direction d."""
+def best_swing(chain: Chain, lut: Lut, k: int, basis: Quat, d_world: Vec3) -> float:
+    """The swing angle [rad] of joint k (basis Q_k) whose segment direction comes closest
+    to world direction d."""
+    geo, lim = chain.geo, chain.lim
     ax = geo_vec(geo, k, G_AXIS)
     sd = geo_vec(geo, k, G_SDIR)
     t_local = qrot(qconj(basis), d_world)
-    a0, a1 = local_swing(geo, lut_lat, lut_ang, lut_len, lim, k, t_local)
+    a0, a1 = local_swing(chain, lut, k, t_local)
     # exact refinement: the angle that best aligns the segment with t in the plane ⊥ RA
     sp = vproj_plane(sd, ax)
     tp = vproj_plane(t_local, ax)
@@ -139,31 +148,14 @@ def finish_forward(t: Quat, ax: Vec3, a: float) -> Quat:
 
 
 @njit
-def finish_backward(geo: FloatArray, th: FloatArray, Q: FloatArray, Om: FloatArray, pos: FloatArray, k: int) -> None:
-    """FinishBackward (Algorithm 18): frames of k and below from k's (new) angle."""
-    fk_from(geo, th, Q, Om, pos, k)
+def finish_backward(geo: FloatArray, f: Frames, k: int) -> None:
+    """FinishBackward (Algorithm 18): the frames ``f`` of k and below from k's (new) angle."""
+    fk_from(geo, f, k)
 
 
 @njit
-def forward_phase(
-    geo: FloatArray,
-    lut_lat: FloatArray,
-    lut_ang: FloatArray,
-    lut_len: IntArray,
-    lim: FloatArray,
-    jf: IntArray,
-    th: FloatArray,
-    Q: FloatArray,
-    Om: FloatArray,
-    pQ: FloatArray,
-    ppos: FloatArray,
-    fT: FloatArray,
-    fQ: FloatArray,
-    tau: Quat,
-    first: bool,
-    sym: bool,
-) -> None:
-    """ForwardPhase (Algorithm 8) over the whole chain, end-point → root.
+def forward_phase(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, tau: Quat, first: bool) -> None:
+    """ForwardPhase (Algorithm 8) over the whole chain, end-point → root, towards aux_τ ``tau``.
 
     For joint k with target orientation τ_k (aux_τ for the end-point, the child's
     forward basis otherwise; Algorithm 3 line 8):
@@ -179,8 +171,12 @@ def forward_phase(
     * FinishForward (Algorithm 14): the basis becomes τ_k · L(θ_k)⁻¹, so the part of τ_k
       the joint cannot produce is handed down to the parent (PropagateRollDown).
 
-    Writes the per-joint targets fT (n, 4) and forward bases fQ (n, 4).
+    Reads Θ's bases ``s.Q`` and Ψ's ``s.pQ``, ``s.ppos``; writes the angles ``s.th``, the
+    per-joint targets ``s.fT`` (n, 4) and forward bases ``s.fQ`` (n, 4).
     """
+    geo, lim, jf = chain.geo, chain.lim, chain.jf
+    sym = prm.symmetric
+    th, Q, pQ, ppos, fT, fQ = s.th, s.Q, s.pQ, s.ppos, s.fT, s.fQ
     n = th.shape[0]
     t = tau
     for kk in range(n):
@@ -216,7 +212,7 @@ def forward_phase(
             a = safe_twist(lim, k, tw)
         else:
             tseg = qrot(d, geo_vec(geo, k, G_SDIR))
-            a0, a1 = local_swing(geo, lut_lat, lut_ang, lut_len, lim, k, tseg)
+            a0, a1 = local_swing(chain, lut, k, tseg)
             a = a0
             s0 = vdot(qrot(qaa(ax, a0), geo_vec(geo, k, G_SDIR)), tseg)
             s1 = vdot(qrot(qaa(ax, a1), geo_vec(geo, k, G_SDIR)), tseg)
@@ -228,17 +224,9 @@ def forward_phase(
 
 
 @njit
-def backward_child_roll(
-    geo: FloatArray,
-    lim: FloatArray,
-    th: FloatArray,
-    Q: FloatArray,
-    Om: FloatArray,
-    pos: FloatArray,
-    k: int,
-    d_world: Vec3,
-) -> None:
-    """Re-twist joint k's twister parent so that d_world falls in k's rotation plane.
+def backward_child_roll(chain: Chain, f: Frames, k: int, d_world: Vec3) -> None:
+    """Re-twist joint k's twister parent in the frames ``f`` so that d_world falls in k's
+    rotation plane.
 
     BackwardChildRoll (Algorithm 16) with Algorithm 15, lines 27–40: the parent turns
     about its world axis r_p until joint k's world axis is perpendicular to d_world
@@ -246,9 +234,10 @@ def backward_child_roll(
     solutions the one needing no clamping, then the smaller turn, wins. FK is re-run
     from the parent.
     """
+    geo, lim, th = chain.geo, chain.lim, f.th
     p = k - 1
-    rp = qrot(qfrom_array(Q, p), geo_vec(geo, p, G_AXIS))
-    rk = qrot(qfrom_array(Q, k), geo_vec(geo, k, G_AXIS))
+    rp = qrot(qfrom_array(f.Q, p), geo_vec(geo, p, G_AXIS))
+    rk = qrot(qfrom_array(f.Q, k), geo_vec(geo, k, G_AXIS))
     rkp = vproj_plane(rk, rp)
     dn = vcross(rp, d_world)
     if vnorm(rkp) <= TINY or vnorm(dn) <= TINY:
@@ -264,26 +253,13 @@ def backward_child_roll(
             cost = e
             best = got
     th[p] = best
-    fk_from(geo, th, Q, Om, pos, p)
+    fk_from(geo, f, p)
 
 
 @njit
-def backward_phase(
-    geo: FloatArray,
-    lut_lat: FloatArray,
-    lut_ang: FloatArray,
-    lut_len: IntArray,
-    lim: FloatArray,
-    jf: IntArray,
-    th: FloatArray,
-    Q: FloatArray,
-    Om: FloatArray,
-    pos: FloatArray,
-    fT: FloatArray,
-    tau: Quat,
-    sym: bool,
-) -> None:
-    """BackwardPhase (Algorithm 15) over the whole chain, root → end-point.
+def backward_phase(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch) -> None:
+    """BackwardPhase (Algorithm 15) of Θ (``s.th`` and its frames) over the whole chain,
+    root → end-point, towards the forward phase's per-joint targets ``s.fT``.
 
     Each joint's basis comes from its parent (SetFrameFromParent); it then realises its
     forward target τ_k as well as one degree of freedom can:
@@ -296,6 +272,9 @@ def backward_phase(
     * then it takes the LALUT angle of the target segment direction, in its own
       hemisphere or the other, whichever points closer (lines 12–26).
     """
+    geo, lim, jf = chain.geo, chain.lim, chain.jf
+    f = solution_frames(s)
+    th, Q, Om, pos, fT = s.th, s.Q, s.Om, s.pos, s.fT
     n = th.shape[0]
     Q[0, 0] = 1.0
     Q[0, 1] = 0.0
@@ -304,23 +283,23 @@ def backward_phase(
     pos[0, 0] = 0.0
     pos[0, 1] = 0.0
     pos[0, 2] = 0.0
-    fk_from(geo, th, Q, Om, pos, 0)
+    fk_from(geo, f, 0)
     for k in range(n):
         # SetFrameFromParent: Q[k] is current, as FK is re-run after every change below
         ax = geo_vec(geo, k, G_AXIS)
         tk = qfrom_array(fT, k)
         if jf[k, 0] == 1:
             if k == n - 1:
-                end_twist(geo, lim, jf, th, Q, Om, pos, tk, sym)
+                end_twist(chain, prm, f, tk)
             else:
                 th[k] = safe_twist(lim, k, th[k] + bw_twist(tk, qfrom_array(Om, k), ax))
-                finish_backward(geo, th, Q, Om, pos, k)
+                finish_backward(geo, f, k)
             continue
         d_world = qrot(tk, geo_vec(geo, k, G_SDIR))
         if k > 0 and jf[k - 1, 0] == 1:
-            backward_child_roll(geo, lim, th, Q, Om, pos, k, d_world)
-        th[k] = best_swing(geo, lut_lat, lut_ang, lut_len, lim, k, qfrom_array(Q, k), d_world)
-        finish_backward(geo, th, Q, Om, pos, k)
+            backward_child_roll(chain, f, k, d_world)
+        th[k] = best_swing(chain, lut, k, qfrom_array(Q, k), d_world)
+        finish_backward(geo, f, k)
 
 
 @njit
@@ -356,14 +335,15 @@ def _outside(lim: FloatArray, th: FloatArray) -> float:
 
 
 @njit
-def safe_twist_posture(jf: IntArray, lim: FloatArray, flip: IntArray, pth: FloatArray) -> None:
+def safe_twist_posture(chain: Chain, pth: FloatArray) -> None:
     """SafeTwist (Algorithm 12, lines 3–6) on the warped posture.
 
     Twists are wrapped into (−π, π] and then to the turn nearest their range; a
     twister the warp turned out of its range takes its half-turn alternative with the
     pitches above it flipped (PropagateRollUp with bFlip) when that brings the posture
-    nearer its limits. The shape is unchanged.
+    nearer its limits. The shape is unchanged. ``pth`` (n,) [rad] is changed in place.
     """
+    jf, lim, flip = chain.jf, chain.lim, chain.flip
     for k in range(pth.shape[0]):
         if jf[k, 0] == 1:
             pth[k] = nearest_turn(lim[k, 0], lim[k, 1], wrap_pi(pth[k]))

@@ -23,14 +23,17 @@ from ._erik_base import (
     ST_HALF_TURN,
     ST_LITERAL,
     Chain,
+    Frames,
     Lut,
     Scratch,
     aim_of,
     fk_all,
     geo_vec,
     literal_orientation,
+    posture_frames,
     score_keep,
     solution_error,
+    solution_frames,
 )
 from ._erik_ccd import avoid_joint_edge, bwcd_posture, bwcd_solution, ccd_attempt
 from ._erik_continuity import continuity_select
@@ -73,9 +76,8 @@ def _main_loop(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, tau: Quat,
     when non-convergence was detected (after the offset trick, Algorithm 3 lines 20–22,
     was tried once), ``CODE_MAX_ITERATIONS`` at the iteration cap.
     """
-    geo, lim, jf = chain.geo, chain.lim, chain.jf
     aim = aim_of(chain)
-    sym = prm.symmetric
+    sol = solution_frames(s)
     aux_tau = tau
     tdir = tdir0
     tried_offset = False
@@ -85,14 +87,12 @@ def _main_loop(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, tau: Quat,
     while it < prm.max_iterations:
         it += 1
         s.state[3] += 1.0
-        forward_phase(
-            geo, lut.lat, lut.ang, lut.len, lim, jf, s.th, s.Q, s.Om, s.pQ, s.ppos, s.fT, s.fQ, aux_tau, it == 1, sym
-        )
-        backward_phase(geo, lut.lat, lut.ang, lut.len, lim, jf, s.th, s.Q, s.Om, s.pos, s.fT, aux_tau, sym)
+        forward_phase(chain, lut, prm, s, aux_tau, it == 1)
+        backward_phase(chain, lut, prm, s)
         # SolutionOK (Algorithm 7) with best-solution tracking
         if score_keep(chain, prm, tau, s) <= prm.threshold:
             return CODE_CONVERGED
-        bwcd_solution(geo, lim, jf, s.th, s.Q, s.Om, s.pos, aux_tau, tdir, aim, prm.max_ccd, prm.ccd_precision, sym)
+        bwcd_solution(chain, prm, sol, aux_tau, tdir)
         e = score_keep(chain, prm, tau, s)
         if e <= prm.threshold:
             return CODE_CONVERGED
@@ -131,10 +131,11 @@ def _start(chain: Chain, prm: KernelParams, s: Scratch, has_prev: bool) -> None:
     s.state[:] = 0.0
     tg = s.target
     tau = (tg[0], tg[1], tg[2], tg[3])
-    fk_all(geo, s.pth, s.pQ, s.pOm, s.opos)
+    # Ψ's own positions go to ``s.opos`` (``s.ppos`` will hold the warped posture's)
+    fk_all(geo, Frames(s.pth, s.pQ, s.pOm, s.opos))
     for k in range(n):
         s.th[k] = safe_angle(lim[k, 0], lim[k, 1], s.previous[k] if has_prev else 0.0, False)
-    fk_all(geo, s.th, s.Q, s.Om, s.pos)
+    fk_all(geo, solution_frames(s))
     s.state[0], s.state[1], s.state[2] = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
     s.best[:] = s.th[:]
 
@@ -159,14 +160,15 @@ def erik_pipeline(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_pre
     _start(chain, prm, s, has_prev)
 
     # Algorithm 3, line 3: BWCD-warp the posture towards τ⃗ (no limits)
-    fk_all(geo, s.pth, s.pQ, s.pOm, s.ppos)
-    bwcd_posture(geo, s.pth, s.pQ, s.pOm, s.ppos, tdir, aim, prm.max_ccd, prm.ccd_precision)
-    safe_twist_posture(chain.jf, lim, chain.flip, s.pth)
+    psi = posture_frames(s)
+    fk_all(geo, psi)
+    bwcd_posture(chain, prm, psi, tdir)
+    safe_twist_posture(chain, s.pth)
     if prm.avoid_edges:
         # AvoidPostureJointEdges (line 5)
         for k in range(n):
             avoid_joint_edge(lim, s.pth, k, prm.delta)
-    fk_all(geo, s.pth, s.pQ, s.pOm, s.ppos)
+    fk_all(geo, psi)
 
     code = _main_loop(chain, lut, prm, s, tau, tdir)
     if code != CODE_CONVERGED and prm.ccd_trick:
@@ -175,7 +177,7 @@ def erik_pipeline(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_pre
             # ... and from the zero pose (line 28)
             for k in range(n):
                 s.th[k] = safe_angle(lim[k, 0], lim[k, 1], 0.0, False)
-            fk_all(geo, s.th, s.Q, s.Om, s.pos)
+            fk_all(geo, solution_frames(s))
             ccd_attempt(chain, prm, tau, tdir, s)
     if s.state[0] <= prm.threshold:
         code = CODE_CONVERGED

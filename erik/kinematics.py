@@ -9,7 +9,7 @@ import numpy as np
 from ._jit import njit
 from ._types import ArrayLike, FloatArray
 from .errors import TargetError
-from .rotations import Quat, qaa, qfrom_array, qmul, qrot, qstore, vfrom_array
+from .rotations import qaa, qfrom_array, qmul, qrot, qstore, vfrom_array
 from .skeleton import Skeleton
 
 
@@ -58,15 +58,6 @@ def fk_from_kernel(
         pos[k + 1, 2] = p[2]
 
 
-@njit
-def end_orientation_kernel(axes: FloatArray, angles: FloatArray) -> Quat:
-    """Ω_{n-1}, the end-point's world orientation (w, x, y, z); ``axes`` (n, 3), ``angles`` (n,) [rad]."""
-    q = (1.0, 0.0, 0.0, 0.0)
-    for k in range(axes.shape[0]):
-        q = qmul(q, qaa(vfrom_array(axes, k), angles[k]))
-    return q
-
-
 class Pose(NamedTuple):
     """Result of forward kinematics.
 
@@ -103,9 +94,3 @@ def forward_kinematics(skeleton: Skeleton, angles: ArrayLike) -> Pose:
     pos = np.empty((n + 1, 3))
     fk_kernel(skeleton.axes, skeleton.segments, a, bases, orients, pos)
     return Pose(pos, orients, bases)
-
-
-def end_orientation(skeleton: Skeleton, angles: ArrayLike) -> FloatArray:
-    """The end-point's world orientation Ω_{n-1}, shape (4,), (w, x, y, z)."""
-    a = np.ascontiguousarray(skeleton.check_angles(angles, "angles"), dtype=np.float64)
-    return np.array(end_orientation_kernel(skeleton.axes, a))
