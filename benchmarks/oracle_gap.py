@@ -19,6 +19,15 @@ the solver's default: w_o = 1, w_p = 0.2, α = 1.2, SymmetricEndpoint on.
     .venv/bin/python benchmarks/oracle_gap.py                        # 12 per preset, 24 rigs, 2 processes (≈ 5–8 min)
     .venv/bin/python benchmarks/oracle_gap.py --samples 120 --rigs 500 --jobs 2
     .venv/bin/python benchmarks/oracle_gap.py --presets C --samples 120 --rigs 0 --refined
+    .venv/bin/python benchmarks/oracle_gap.py --presets D,G --samples 60 --rigs 0 --refined --why
+
+``--why`` prints, for every sample beyond 0.005, how the best point differs from ERIK's
+answer joint by joint (docs/erik-algorithm.md, "Posture refinement and rescue"): each
+joint moved by more than 0.05 rad with its kind (T twister / B bender), ERIK's and the
+best angle, and what the move looks like — ``half-turn`` (≈ ±π), ``−ψ`` (the best angle
+is the negated posture angle), ``−erik`` (ERIK's angle negated), ``at limit``; and ERIK's
+error with the refinement alone (``rescue=False``): at or below the rescue's level the
+rescue never ran.
 """
 
 from __future__ import annotations
@@ -42,7 +51,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import oracle as orc  # noqa: E402  (benchmarks/oracle.py, beside this file)
 
 #: The issue's regression case: axes, segments, limits, posture, target (issue 12, "Why").
-ISSUE_CASE = {
+ISSUE_CASE: dict[str, Any] = {
     "axes": [
         (0.914873, -0.323977, -0.240929),
         (-0.722669, -0.575152, -0.38334),
@@ -115,7 +124,22 @@ def run_one(task: tuple[int, Any, np.ndarray, np.ndarray, int]) -> dict[str, Any
     answers = orc.solve_all(solvers, posture, target)
     found = oracle.search(posture, target, list(answers.items()), np.random.default_rng([seed, index]))
     lo, hi = np.asarray(skeleton.lower), np.asarray(skeleton.upper)
+    alone = None
+    if "refined" in _STATE["modes"]:  # the refinement without the rescue, for --why
+        erik = _STATE["erik"]
+        key = ("alone", skeleton)
+        if key not in _STATE["cache"]:
+            _STATE["cache"][key] = erik.Solver(skeleton, erik.Hyperparameters(rescue=False))
+        alone = oracle.score(np.array(_STATE["cache"][key].solve(target, posture).angles), posture, target)[0]
     return {
+        "posture": posture,
+        "angles": answers,
+        "best_x": found.angles,
+        "alone": alone,
+        "level": _STATE["erik"].Hyperparameters().kernel_params().rescue_level,
+        "twister": np.asarray(skeleton.is_twister),
+        "lower": lo,
+        "upper": hi,
         "scores": {name: oracle.score(a, posture, target)[0] for name, a in answers.items()},
         "violations": {name: int(np.sum((a < lo) | (a > hi) | ~np.isfinite(a))) for name, a in answers.items()},
         "best": found.error,
@@ -125,7 +149,38 @@ def run_one(task: tuple[int, Any, np.ndarray, np.ndarray, int]) -> dict[str, Any
 
 
 # ---------------------------------------------------------------- report
-def report(group: str, rows: list[dict[str, Any]], modes: list[str], seconds: float) -> list[bool]:
+def why(row: dict[str, Any], mode: str, index: int, erik_error: float) -> str:
+    """How the best point differs from ERIK's answer on one sample (module docstring, ``--why``)."""
+    a, x, psi = row["angles"][f"erik:{mode}"], row["best_x"], row["posture"]
+    lo, hi = row["lower"], row["upper"]
+    parts = []
+    for k in range(len(a)):
+        d = math.remainder(float(x[k] - a[k]), 2 * math.pi)
+        if abs(d) <= 0.05:
+            continue
+        tags = []
+        if abs(abs(d) - math.pi) < 0.1:
+            tags.append("half-turn")
+        if abs(x[k] + psi[k]) < 0.05 and abs(psi[k]) > 0.05:
+            tags.append("−ψ")
+        if abs(x[k] + a[k]) < 0.05 and abs(a[k]) > 0.05:
+            tags.append("−erik")
+        if min(x[k] - lo[k], hi[k] - x[k]) < 1e-5:
+            tags.append("at limit")
+        kind = "T" if row["twister"][k] else "B"
+        parts.append(f"j{k}{kind} {a[k]:+.2f}→{x[k]:+.2f}" + (f" ({', '.join(tags)})" if tags else ""))
+    alone = row["alone"]
+    ran = (
+        ""
+        if alone is None
+        else f"; refinement alone {alone:.4f} ({'rescue ran' if alone > row['level'] else 'rescue never ran'})"
+    )
+    return f"      #{index}: erik {erik_error:.4f} best {row['best']:.4f}{ran}: " + ("; ".join(parts) or "same joints")
+
+
+def report(
+    group: str, rows: list[dict[str, Any]], modes: list[str], seconds: float, explain: bool = False
+) -> list[bool]:
     best = np.array([r["best"] for r in rows])
     names = list(rows[0]["scores"])
     classic = [n for n in names if not n.startswith("erik:")]
@@ -152,6 +207,9 @@ def report(group: str, rows: list[dict[str, Any]], modes: list[str], seconds: fl
         if far:
             counts = {k: far.count(k) for k in sorted(set(far))}
             print(f"    where the best came from on the {len(far)} samples beyond {WITHIN}: {counts}")
+            if explain:
+                for i in np.nonzero(gap > WITHIN)[0]:
+                    print(why(rows[i], mode, int(i), float(e[i])))
         ok = within >= 97.0 and gap.mean() <= 0.002 and max(beats.values(), default=0) == 0
         verdicts.append(ok)
         print(
@@ -172,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     mode = ap.add_mutually_exclusive_group()
     mode.add_argument("--paper-mode", action="store_true", help="ERIK with posture_refinement=False only")
     mode.add_argument("--refined", action="store_true", help="ERIK with posture_refinement=True only")
+    ap.add_argument("--why", action="store_true", help="per sample beyond 0.005: how the best differs from ERIK")
     args = ap.parse_args(argv)
 
     import erik
@@ -213,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         for group, tasks in groups.items():
             t0 = time.perf_counter()
             rows = list(pool.imap(run_one, tasks, chunksize=2))
-            v = report(group, rows, modes, time.perf_counter() - t0)
+            v = report(group, rows, modes, time.perf_counter() - t0, args.why)
             if group != "issue":  # one sample: shown, not counted
                 verdicts += v
     print(

@@ -1,10 +1,13 @@
 """The rescue and the continuity seed: beyond the paper, after the ERIK pipeline.
 
-``refine_and_rescue`` refines the pipeline's best solution (``erik._erik_refine``) and,
-when it is still above the rescue's level, refines more seeds: the half-turn alternative
-of each twister of the best solution (with PropagateRollUp's flips where the chain allows
-them, Algorithm 10), then the posture clamped into the limits; each after the CCD attempt
-of the NonConvCCDTrick (docs/erik-algorithm.md, "Posture refinement and rescue").
+``refine_and_rescue`` refines the pipeline's best solution (``erik._erik_refine``); when
+it is still above ``MIRROR_FRACTION`` × threshold, the mirror seeds: the posture Ψ with
+one bender negated (θ_k = −ψ_k into its range), the ``MIRROR_SEEDS`` of them with the
+lowest error as they stand, each refined; when still above the rescue's level, more
+seeds: the half-turn alternative of each twister of the best solution (with
+PropagateRollUp's flips where the chain allows them, Algorithm 10), then the posture
+clamped into the limits; each after the CCD attempt of the NonConvCCDTrick
+(docs/erik-algorithm.md, "Posture refinement and rescue").
 ``refine_previous`` is the continuity rule's seed (docs/erik-algorithm.md, "Continuity").
 Data layout and bundles: ``erik._erik_base``.
 """
@@ -21,6 +24,12 @@ from ._jit import njit
 from .hyperparameters import KernelParams
 from .joint_model import nearest_turn, safe_angle
 from .rotations import Quat, qrot
+
+#: The mirror seeds run while the refined error is above this fraction of the threshold
+#: (0.125 × 0.04 = 0.005: below it no seed can gain more than 0.005, issue 12's yardstick).
+MIRROR_FRACTION = 0.125
+#: How many mirror seeds are refined at most (1 or 2: the lowest unrefined errors first).
+MIRROR_SEEDS = 1
 
 
 @njit
@@ -48,6 +57,55 @@ def half_turn(chain: Chain, s: Scratch, k: int) -> None:
 
 
 @njit
+def mirror_seed(chain: Chain, s: Scratch, k: int) -> bool:
+    """Θ = Ψ clamped into the limits with bender k negated: θ_k = −ψ_k into its range.
+
+    On a chain whose segments follow the twisters' axes (every preset) the posture term
+    (Algorithm 6) depends on each bend's size only, so Θ costs ≈ no posture error and
+    reaches another orientation; the refinement then trades the two (docs/erik-algorithm.md,
+    "Posture refinement and rescue"). Returns False (Θ unset) when the negated angle
+    clamps back to ψ_k (ψ_k = 0, or −ψ_k outside the range on the same side)."""
+    lo = chain.lim[k, 0]
+    hi = chain.lim[k, 1]
+    a = safe_angle(lo, hi, s.posture[k], False)
+    m = min(max(-s.posture[k], lo), hi)
+    if abs(m - a) < 1e-9:
+        return False
+    for j in range(s.th.shape[0]):
+        s.th[j] = safe_angle(chain.lim[j, 0], chain.lim[j, 1], s.posture[j], chain.jf[j, 0] == 1)
+    s.th[k] = m
+    return True
+
+
+@njit
+def _mirror_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
+    """The mirror seeds (module docstring): every bender's ``mirror_seed`` scored as it
+    stands (FK and the combined error, no refinement), then the ``MIRROR_SEEDS`` lowest
+    refined in that order while the best is above ``MIRROR_FRACTION`` × threshold."""
+    n = s.th.shape[0]
+    i1, i2 = -1, -1
+    e1, e2 = math.inf, math.inf
+    for k in range(n):
+        if chain.jf[k, 0] == 1 or not mirror_seed(chain, s, k):
+            continue
+        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+        e = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)[0]
+        if e < e1:
+            i2, e2 = i1, e1
+            i1, e1 = k, e
+        elif e < e2:
+            i2, e2 = k, e
+    level = MIRROR_FRACTION * prm.threshold
+    for c in range(MIRROR_SEEDS):
+        k = i1 if c == 0 else i2
+        if k < 0 or s.state[0] <= level:
+            return
+        mirror_seed(chain, s, k)
+        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+        _refine_keep(chain, prm, tau, s, has_prev)
+
+
+@njit
 def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> float:
     """The continuity rule's seed: the previous solution clamped into the limits,
     refined, kept if it is the best so far and as the first candidate (docs/erik-algorithm.md,
@@ -67,8 +125,8 @@ def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> f
 
 @njit
 def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, has_prev: bool) -> None:
-    """Refine the pipeline's best solution; below the threshold nothing more. Otherwise,
-    with ``prm.rescue``, refine the seeds of the module docstring and keep the best.
+    """Refine the pipeline's best solution; then, with ``prm.rescue``, the seeds of the
+    module docstring, each above its level, keeping the best.
 
     With a previous solution (``refine_previous`` ran before the pipeline: candidate 0),
     the pipeline's best joins the candidates as it is, the better of it and candidate 0
@@ -95,7 +153,11 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
         s.th[:] = s.best[:]
         fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
         _refine_keep(chain, prm, tau, s, has_prev)
-    if not prm.rescue or s.state[0] <= prm.rescue_level:
+    if not prm.rescue:
+        return
+    if s.state[0] > MIRROR_FRACTION * prm.threshold:
+        _mirror_rescue(chain, prm, tau, s, has_prev)
+    if s.state[0] <= prm.rescue_level:
         return
     tdir = qrot(tau, aim_of(chain))
     # seeds: the half-turn alternative of every twister of the best solution

@@ -1,0 +1,149 @@
+"""The rescue's mirror seeds (issue 12 item 1), judged with maths written apart from erik.
+
+The samples below are uniform preset samples (benchmarks/oracle_gap.py's kind: a root and
+an end-point twister at 0, uniform unit quaternions) on which ERIK's refined result was
+more than 0.005 above the best point benchmarks/oracle.py found — before the mirror seeds
+(docs/erik-algorithm.md, "Posture refinement and rescue"). The oracle's best point is kept
+as a witness; every error here is computed by this file's own FK (tests/independent_maths.py)
+and its own reading of the paper's error (Eq. 19–22, docs/conventions.md §2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from independent_maths import fk as _fk
+from independent_maths import qmul as _qmul
+from independent_maths import rotate as _rotate
+
+import erik
+
+ALPHA, W_O, W_P = 1.2, 1.0, 0.2
+
+#: (preset, posture Ψ [rad], target τ (w, x, y, z), the oracle's best point [rad])
+CASES = [
+    (
+        "D",
+        [0.0, 1.603604, -2.730679, -2.097295, 0.0],
+        [-0.236675, -0.627429, 0.004724, -0.741819],
+        [-1.092139, 1.620245, 2.955584, 2.097295, 0.828915],
+    ),
+    (
+        "D",
+        [0.0, -1.562832, -2.669027, 2.908264, 0.0],
+        [-0.086819, -0.467513, -0.56745, -0.672231],
+        [-2.2145, -1.562832, 2.669027, -2.786597, -0.763353],
+    ),
+    (
+        "G",
+        [0.0, -1.185871, 1.463442, 0.600972, 1.046261, -0.4478, 1.397682, 0.0],
+        [0.135407, 0.046461, 0.141485, -0.979535],
+        [-0.096496, 1.184468, 1.463442, 0.603849, 0.87873, 0.325528, 1.397682, 0.739908],
+    ),
+    (
+        "G",
+        [0.0, 0.39139, 0.257426, -1.345706, 0.382239, 0.792357, -1.125151, 0.0],
+        [0.398963, 0.147557, -0.468426, 0.774359],
+        [1.570424, 0.652259, -0.21876, -1.28688, 1.027138, 0.815183, -1.127441, 1.570796],
+    ),
+]
+
+
+def _directions(sk: erik.Skeleton) -> np.ndarray:
+    """(n, 3) each segment's direction; a zero segment takes the next non-zero one's (+Y at the end)."""
+    out, below = [], np.array([0.0, 1.0, 0.0])
+    for seg in reversed(np.asarray(sk.segments, float)):
+        if np.linalg.norm(seg) > 1e-12:
+            below = seg / np.linalg.norm(seg)
+        out.append(below)
+    return np.array(out[::-1])
+
+
+def _counted(sk: erik.Skeleton) -> np.ndarray:
+    """Joints the posture term counts: not twisters (axis ∥ segment direction), non-zero segment."""
+    axes = np.asarray(sk.axes, float)
+    axes = axes / np.linalg.norm(axes, axis=1, keepdims=True)
+    twister = np.abs((axes * _directions(sk)).sum(axis=1)) > 1 - 1e-6
+    return ~twister & (np.linalg.norm(np.asarray(sk.segments, float), axis=1) > 1e-12)
+
+
+def _orientation(sk: erik.Skeleton, th: np.ndarray, tau: np.ndarray) -> float:
+    """Z(τ, Ω) = min(|τ − Ω|, |τ + Ω|)/√2, SymmetricEndpoint: also against Ω half-turned about its aim."""
+    q, _ = _fk(sk, th)
+    aim = _directions(sk)[-1]
+    flip = _qmul(np.r_[0.0, _rotate(q, aim)], q)  # QAA(Ω aim, π) · Ω
+    return min(min(np.linalg.norm(tau - w), np.linalg.norm(tau + w)) / math.sqrt(2) for w in (q, flip))
+
+
+def _posture(sk: erik.Skeleton, th: np.ndarray, psi: np.ndarray) -> float:
+    """Algorithm 6: |bend of Θ − bend of Ψ| over counted segments, weights α^i, normalised."""
+    _, pts = _fk(sk, th)
+    _, ref = _fk(sk, psi)
+    counted = _counted(sk)
+    s = t = _directions(sk)[0]
+    w, err, norm = 1.0, 0.0, 0.0
+    for k in range(sk.n_joints):
+        u, v = pts[k + 1] - pts[k], ref[k + 1] - ref[k]
+        if not counted[k] or np.linalg.norm(u) < 1e-12 or np.linalg.norm(v) < 1e-12:
+            continue
+        u, v = u / np.linalg.norm(u), v / np.linalg.norm(v)
+        err += w * abs((1 - t @ v) / 2 - (1 - s @ u) / 2)
+        norm += w
+        w *= ALPHA
+        s, t = u, v
+    return err / norm if norm else 0.0
+
+
+def _combined(sk: erik.Skeleton, th: np.ndarray, tau: np.ndarray, psi: np.ndarray) -> float:
+    return W_O * _orientation(sk, th, tau) + W_P * _posture(sk, th, psi)
+
+
+@pytest.mark.parametrize("case", range(len(CASES)))
+def test_the_mirror_seeds_find_what_the_oracle_found(case: int) -> None:
+    name, psi, tau, witness = CASES[case]
+    sk = erik.preset(name)
+    psi, tau = np.array(psi), np.array(tau) / np.linalg.norm(tau)
+    witness = np.clip(witness, sk.lower, sk.upper)
+    best = _combined(sk, witness, tau, psi)
+    # without the rescue (the refinement alone) ERIK stays in another basin: > 0.005 above
+    alone = np.array(erik.Solver(sk, erik.Hyperparameters(rescue=False)).solve(tau, psi).angles)
+    assert _combined(sk, alone, tau, psi) > best + 0.005
+    # with it (the default) within 0.005 of the witness, inside every limit
+    got = np.array(erik.Solver(sk).solve(tau, psi).angles)
+    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
+    assert _combined(sk, got, tau, psi) <= best + 0.005
+    # and it reports that error exactly
+    res = erik.Solver(sk).solve(tau, psi)
+    assert abs(res.error - _combined(sk, np.array(res.angles), tau, psi)) < 1e-12
+
+
+def test_solve_pairs_equals_solve_on_the_rescued_samples() -> None:
+    for name in ("D", "G"):
+        sk = erik.preset(name)
+        rows = [c for c in CASES if c[0] == name]
+        P = np.array([c[1] for c in rows])
+        T = np.array([c[2] for c in rows])
+        T = T / np.linalg.norm(T, axis=1, keepdims=True)
+        solver = erik.Solver(sk)
+        batch = solver.solve_pairs(P, T)
+        for i in range(len(rows)):
+            one = solver.solve(T[i], P[i])
+            assert np.array_equal(np.asarray(one.angles), batch.angles[i])
+            assert one.error == batch.error[i]
+
+
+@pytest.mark.parametrize("name", list("ABCDEFG"))
+def test_a_mirrored_bender_costs_no_posture_error_on_the_presets(name: str) -> None:
+    """The seeds' premise (docs/erik-algorithm.md): on every preset the posture term depends
+    on each bend's size only, so Ψ with one bender negated scores ≈ 0 posture error."""
+    sk = erik.preset(name)
+    rng = np.random.default_rng(12)
+    counted = _counted(sk)
+    for _ in range(20):
+        psi = sk.lower + (sk.upper - sk.lower) * rng.random(sk.n_joints)
+        for k in np.nonzero(counted)[0]:
+            th = psi.copy()
+            th[k] = -th[k]
+            assert _posture(sk, th, psi) < 1e-12
