@@ -78,20 +78,21 @@ def _before_call(
 
 
 @numba.njit(cache=True)
-def _loop_before(box: Any, P: np.ndarray, T: np.ndarray, sec: np.ndarray) -> None:
-    """Per-pair seconds of the before body, timed inside compiled code."""
+def _loop_before(box: Any, P: np.ndarray, T: np.ndarray, sec: np.ndarray, has_prev: bool) -> None:
+    """Per-pair seconds of the before body, timed inside compiled code (``has_prev`` a
+    run-time bool, as from Python: a constant here would specialise the body)."""
     for i in range(P.shape[0]):
         t0 = now()
-        _before_body(box, T[i], P[i], P[i], False)
+        _before_body(box, T[i], P[i], P[i], has_prev)
         sec[i] = now() - t0
 
 
 @numba.njit(cache=True)
-def _loop_now(box: Any, P: np.ndarray, T: np.ndarray, out: np.ndarray, sec: np.ndarray) -> None:
-    """Per-pair seconds of ``solve_call`` (now), timed inside compiled code."""
+def _loop_now(box: Any, P: np.ndarray, T: np.ndarray, out: np.ndarray, sec: np.ndarray, has_prev: bool) -> None:
+    """Per-pair seconds of ``solve_call`` (now), timed inside compiled code (``has_prev`` a run-time bool)."""
     for i in range(P.shape[0]):
         t0 = now()
-        solve_call(box, T[i], P[i], P[i], False, False, out)
+        solve_call(box, T[i], P[i], P[i], has_prev, False, out)
         sec[i] = now() - t0
 
 
@@ -241,8 +242,8 @@ def main() -> None:
     out = np.empty(n)
     before = entry(_before_call, box, T[0], P[0], P[0], False, out)
     sec = np.empty(N)
-    _loop_before(box, P[:2], T[:2], sec[:2])
-    _loop_now(box, P[:2], T[:2], out, sec[:2])
+    _loop_before(box, P[:2], T[:2], sec[:2], False)
+    _loop_now(box, P[:2], T[:2], out, sec[:2], False)
     print(
         f"preset {args.preset}, mode {args.mode}, numba {numba.__version__}, threads {erik.Solver.threads()}, "
         f"{N} pairs x {R} rounds, load average {os.getloadavg()[0]:.2f} (2-core machine shared); times in µs"
@@ -263,9 +264,9 @@ def main() -> None:
     solve = solver.solve
     for r in range(R):
         x[names[0]][r] = solver.solve_pairs(P, T).seconds
-        _loop_before(box, P, T, sec)
+        _loop_before(box, P, T, sec, False)
         x[names[1]][r] = sec
-        _loop_now(box, P, T, out, sec)
+        _loop_now(box, P, T, out, sec, False)
         x[names[2]][r] = sec
         a, b, c = x[names[3]][r], x[names[4]][r], x[names[5]][r]
         for i in range(N):
