@@ -24,7 +24,6 @@ from ._erik_base import (
     end_twist,
     fk_from,
     geo_vec,
-    solution_frames,
 )
 from ._jit import njit
 from ._types import FloatArray, IntArray
@@ -63,14 +62,16 @@ def safe_twist(lim: FloatArray, k: int, theta: float) -> float:
 
 
 @njit
-def local_swing(chain: Chain, lut: Lut, k: int, t_local: Vec3) -> tuple[float, float]:
+def local_swing(geo: FloatArray, lim: FloatArray, lut: Lut, k: int, t_local: Vec3) -> tuple[float, float]:
     """LocalSwing (Algorithm 13): SafeAngle(LALUT(TargetLatitude(k, t))) for both hemispheres,
-    ``t_local`` the target segment direction in joint k's basis.
+    ``t_local`` the target segment direction in joint k's basis; ``geo``, ``lim`` as in
+    ``Chain``.
 
     Returns the angle of the latitude's own hemisphere and the one of the other
-    hemisphere (BackwardPhase, lines 14–16, chooses between them).
+    hemisphere (BackwardPhase, lines 14–16, chooses between them). Per joint in both
+    phases: it takes ``Chain``'s two arrays it reads, not the bundle, whose other arrays'
+    reference counting it would pay per call.
     """
-    geo, lim = chain.geo, chain.lim
     pdir = geo_vec(geo, k, G_PDIR)
     lam = latitude(t_local, pdir, geo_vec(geo, k, G_POA))
     goal = vdot(t_local, pdir)
@@ -107,14 +108,14 @@ def _refine(geo: FloatArray, k: int, a: float, goal: float) -> float:
 
 
 @njit
-def best_swing(chain: Chain, lut: Lut, k: int, basis: Quat, d_world: Vec3) -> float:
+def best_swing(geo: FloatArray, lim: FloatArray, lut: Lut, k: int, basis: Quat, d_world: Vec3) -> float:
     """The swing angle [rad] of joint k (basis Q_k) whose segment direction comes closest
-    to world direction d."""
-    geo, lim = chain.geo, chain.lim
+    to world direction d; ``geo``, ``lim`` as in ``Chain`` (per joint: the arrays, not the
+    bundle, as ``local_swing``)."""
     ax = geo_vec(geo, k, G_AXIS)
     sd = geo_vec(geo, k, G_SDIR)
     t_local = qrot(qconj(basis), d_world)
-    a0, a1 = local_swing(chain, lut, k, t_local)
+    a0, a1 = local_swing(geo, lim, lut, k, t_local)
     # exact refinement: the angle that best aligns the segment with t in the plane ⊥ RA
     sp = vproj_plane(sd, ax)
     tp = vproj_plane(t_local, ax)
@@ -212,7 +213,7 @@ def forward_phase(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, tau: Qu
             a = safe_twist(lim, k, tw)
         else:
             tseg = qrot(d, geo_vec(geo, k, G_SDIR))
-            a0, a1 = local_swing(chain, lut, k, tseg)
+            a0, a1 = local_swing(geo, lim, lut, k, tseg)
             a = a0
             s0 = vdot(qrot(qaa(ax, a0), geo_vec(geo, k, G_SDIR)), tseg)
             s1 = vdot(qrot(qaa(ax, a1), geo_vec(geo, k, G_SDIR)), tseg)
@@ -224,9 +225,10 @@ def forward_phase(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, tau: Qu
 
 
 @njit
-def backward_child_roll(chain: Chain, f: Frames, k: int, d_world: Vec3) -> None:
+def backward_child_roll(geo: FloatArray, lim: FloatArray, f: Frames, k: int, d_world: Vec3) -> None:
     """Re-twist joint k's twister parent in the frames ``f`` so that d_world falls in k's
-    rotation plane.
+    rotation plane; ``geo``, ``lim`` as in ``Chain`` (per joint: the arrays, not the
+    bundle, as ``local_swing``).
 
     BackwardChildRoll (Algorithm 16) with Algorithm 15, lines 27–40: the parent turns
     about its world axis r_p until joint k's world axis is perpendicular to d_world
@@ -234,7 +236,7 @@ def backward_child_roll(chain: Chain, f: Frames, k: int, d_world: Vec3) -> None:
     solutions the one needing no clamping, then the smaller turn, wins. FK is re-run
     from the parent.
     """
-    geo, lim, th = chain.geo, chain.lim, f.th
+    th = f.th
     p = k - 1
     rp = qrot(qfrom_array(f.Q, p), geo_vec(geo, p, G_AXIS))
     rk = qrot(qfrom_array(f.Q, k), geo_vec(geo, k, G_AXIS))
@@ -257,9 +259,9 @@ def backward_child_roll(chain: Chain, f: Frames, k: int, d_world: Vec3) -> None:
 
 
 @njit
-def backward_phase(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch) -> None:
-    """BackwardPhase (Algorithm 15) of Θ (``s.th`` and its frames) over the whole chain,
-    root → end-point, towards the forward phase's per-joint targets ``s.fT``.
+def backward_phase(chain: Chain, lut: Lut, prm: KernelParams, f: Frames, fT: FloatArray) -> None:
+    """BackwardPhase (Algorithm 15) of the solution frames ``f`` over the whole chain,
+    root → end-point, towards the forward phase's per-joint targets ``fT`` (n, 4).
 
     Each joint's basis comes from its parent (SetFrameFromParent); it then realises its
     forward target τ_k as well as one degree of freedom can:
@@ -273,8 +275,7 @@ def backward_phase(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch) -> Non
       hemisphere or the other, whichever points closer (lines 12–26).
     """
     geo, lim, jf = chain.geo, chain.lim, chain.jf
-    f = solution_frames(s)
-    th, Q, Om, pos, fT = s.th, s.Q, s.Om, s.pos, s.fT
+    th, Q, Om, pos = f.th, f.Q, f.Om, f.pos
     n = th.shape[0]
     Q[0, 0] = 1.0
     Q[0, 1] = 0.0
@@ -297,8 +298,8 @@ def backward_phase(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch) -> Non
             continue
         d_world = qrot(tk, geo_vec(geo, k, G_SDIR))
         if k > 0 and jf[k - 1, 0] == 1:
-            backward_child_roll(chain, f, k, d_world)
-        th[k] = best_swing(chain, lut, k, qfrom_array(Q, k), d_world)
+            backward_child_roll(geo, lim, f, k, d_world)
+        th[k] = best_swing(geo, lim, lut, k, qfrom_array(Q, k), d_world)
         finish_backward(geo, f, k)
 
 

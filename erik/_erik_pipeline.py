@@ -88,7 +88,7 @@ def _main_loop(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, tau: Quat,
         it += 1
         s.state[3] += 1.0
         forward_phase(chain, lut, prm, s, aux_tau, it == 1)
-        backward_phase(chain, lut, prm, s)
+        backward_phase(chain, lut, prm, sol, s.fT)
         # SolutionOK (Algorithm 7) with best-solution tracking
         if score_keep(chain, prm, tau, s) <= prm.threshold:
             return CODE_CONVERGED
