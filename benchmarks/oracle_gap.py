@@ -26,8 +26,9 @@ answer joint by joint (docs/erik-algorithm.md, "Posture refinement and rescue"):
 joint moved by more than 0.05 rad with its kind (T twister / B bender), ERIK's and the
 best angle, and what the move looks like — ``half-turn`` (≈ ±π), ``−ψ`` (the best angle
 is the negated posture angle), ``−erik`` (ERIK's angle negated), ``at limit``; and ERIK's
-error with the refinement alone (``rescue=False``): at or below the rescue's level the
-rescue never ran.
+error with the refinement alone (``rescue=False``) and which of the rescue's seeds that
+error let run (the mirror seed above 0.125 × threshold, the half-turns above the rescue's
+level; docs/erik-algorithm.md, "Posture refinement and rescue").
 """
 
 from __future__ import annotations
@@ -117,6 +118,15 @@ def _solvers(skeleton: Any) -> tuple[dict[str, Any], orc.Oracle]:
     return out
 
 
+def _mirror_level(erik: Any) -> float:
+    """The refined error above which the rescue's mirror seed runs (0 when this erik has none)."""
+    try:
+        from erik._erik_rescue import MIRROR_FRACTION
+    except ImportError:
+        return 0.0
+    return float(MIRROR_FRACTION * erik.Hyperparameters().threshold)
+
+
 def run_one(task: tuple[int, Any, np.ndarray, np.ndarray, int]) -> dict[str, Any]:
     """Every solver and the oracle on one sample: scores by the oracle's own maths."""
     index, skeleton, posture, target, seed = task
@@ -137,6 +147,7 @@ def run_one(task: tuple[int, Any, np.ndarray, np.ndarray, int]) -> dict[str, Any
         "best_x": found.angles,
         "alone": alone,
         "level": _STATE["erik"].Hyperparameters().kernel_params().rescue_level,
+        "mirror": _mirror_level(_STATE["erik"]),
         "twister": np.asarray(skeleton.is_twister),
         "lower": lo,
         "upper": hi,
@@ -170,11 +181,12 @@ def why(row: dict[str, Any], mode: str, index: int, erik_error: float) -> str:
         kind = "T" if row["twister"][k] else "B"
         parts.append(f"j{k}{kind} {a[k]:+.2f}→{x[k]:+.2f}" + (f" ({', '.join(tags)})" if tags else ""))
     alone = row["alone"]
-    ran = (
-        ""
-        if alone is None
-        else f"; refinement alone {alone:.4f} ({'rescue ran' if alone > row['level'] else 'rescue never ran'})"
-    )
+    ran = ""
+    if alone is not None:
+        seeds = "no seed ran" if alone <= row["mirror"] else "mirror seed ran"
+        if alone > row["level"]:
+            seeds += ", half-turns ran"
+        ran = f"; refinement alone {alone:.4f} ({seeds})"
     return f"      #{index}: erik {erik_error:.4f} best {row['best']:.4f}{ran}: " + ("; ".join(parts) or "same joints")
 
 
