@@ -35,6 +35,13 @@ of ``Scratch``, free once the pipeline has ended: ``pQ[:, :3]`` the world axes a
 ``fT[:, :3]`` the columns of J, ``fT[:, 3]`` w_p·g, ``fQ[:, 0]`` −J⁺r, ``fQ[:, 1]`` the
 current Θ, ``fQ[:, 2]`` −(I − J⁺J) g, ``fQ[:, 3]`` 1 for a free joint, 0 for a frozen
 one; ``step`` the pattern search's steps. Data layout and bundles: ``erik._erik_base``.
+
+Speed (docs/erik-algorithm.md, "Posture refinement and rescue"): a compiled function
+that takes the bundles and calls a function numba did not inline increfs and decrefs
+every array of ``Chain`` and ``Scratch`` on each call (≈ 50 runtime calls, ≈ 0.4 µs,
+against ≈ 70 ns of arithmetic in an error evaluation). So the helpers called per
+iteration are ``inline="always"`` or take the arrays they read, and certify's per-joint
+step is written out in its loop.
 """
 
 from __future__ import annotations
@@ -270,6 +277,8 @@ STEP_MAX = 0.02
 MAX_SWEEPS = 400
 #: Decrease [combined error] of the certifying pass after which the descent runs again.
 RETRY = 1e-6
+#: A descent ending this far [combined error] above the best so far is not certified.
+HOPELESS = 0.01
 
 
 #: Slack of the FK-free prediction: a step predicted within it of the current error is
@@ -325,13 +334,21 @@ def certify(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
 
 @njit
 def refine(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
-    """Refine Θ = ``s.th`` (frames current) within the limits: the null-space descent of
-    ``erik._erik_nullspace``, then ``certify``; when the coordinate pass still found
+    """Refine Θ = ``s.th`` (frames current) within the limits: ``nullspace_refine``, then
+    ``certify``; when the coordinate pass still found
     more than ``RETRY`` (the descent had stalled on a kink of the error), once more
-    both. Returns the combined error."""
+    both. Returns the combined error.
+
+    ``s.state[0]`` is read as the best error so far: a descent that ends more than
+    ``HOPELESS`` (or the continuity tie ``prm.tie``, if wider) above it is returned
+    uncertified — SolutionOK's bookkeeping keeps a result only when it is not above the
+    best, and the continuity rule takes none beyond the tie, so it can never be the answer.
+    """
     e = 0.0
     for _ in range(2):
         e0 = nullspace_refine(chain, prm, tau, s)
+        if e0 > s.state[0] + max(HOPELESS, prm.tie):
+            return e0  # a rescue seed far above the best so far: not kept, not certified
         e = certify(chain, prm, tau, s)
         if e0 - e < RETRY:
             break
