@@ -44,14 +44,17 @@ class Hyperparameters:
             result is a local optimum of Eq. 19 at 1e-4 rad per joint. ``False`` is the
             paper's algorithm exactly (today's results bit for bit): no refinement and
             no rescue.
-        rescue: Beyond the paper, only with ``posture_refinement``: when the pipeline
-            ends above ``rescue_fraction × threshold``, more seeds (the clamped posture, the twisters'
-            half-turn alternatives), each refined, and the best is kept.
-        rescue_fraction: the rescue runs when the refined error is above
-            ``rescue_fraction × threshold``; 0.5 (docs/erik-algorithm.md, "Posture
-            refinement and rescue": on uniform C samples mean combined 0.01848 at 1.0,
-            0.01777 at 0.5, for about 1.5 × the kernel time; 1.0 rescues only above the
-            threshold).
+        rescue: Beyond the paper, only with ``posture_refinement``: more seeds, each
+            refined, the best kept (docs/erik-algorithm.md, "Posture refinement and
+            rescue"): while the refined result is above 0.125 × threshold, the mirror
+            seed (the posture with one bender negated); while it is above
+            ``rescue_fraction × threshold``, the twisters' half-turn alternatives and
+            the clamped posture.
+        rescue_fraction: the half-turn and clamped-posture seeds run when the refined
+            error is above ``rescue_fraction × threshold``; 0.5 (on uniform C samples mean
+            combined 0.01848 at 1.0, 0.01777 at 0.5 before the mirror seed; 1.0 rescues
+            only above the threshold). The kernel-time cost of each seed is measured in
+            docs/erik-algorithm.md.
         continuity_tolerance: Beyond the paper, only with ``posture_refinement`` and a
             ``previous`` solution (docs/erik-algorithm.md, "Continuity"): candidates
             whose combined error is within this of the best count as tied, and of the
