@@ -31,7 +31,12 @@ With ``--before REV``, also the call path of an older commit side by side: its
 both Solvers called alternately on the same pairs (same results checked bit for bit):
 call medians, and the median of the paired differences (before − after) [µs].
 
+With ``--kernel-pairs N`` only the kernel per mode (paper / no rescue / default) on N
+uniform pairs, per-sample minimum of ``--runs`` runs, and the ratio of its mean to the
+paper mode's (docs/erik-algorithm.md, "Posture refinement and rescue").
+
 Usage: python benchmarks/call_path.py [--preset C] [--calls 3000] [--grid 60x60] [--steps] [--before REV]
+       python benchmarks/call_path.py --kernel-pairs 3000 [--runs 3]
 """
 
 from __future__ import annotations
@@ -242,6 +247,37 @@ def hp_modes() -> dict[str, erik.Hyperparameters]:
     return modes
 
 
+def kernel_pairs(sk: erik.Skeleton, n: int, runs: int) -> None:
+    """Kernel time per solve (``solve_pairs``' ``seconds``, per-sample minimum of ``runs``
+    runs, which drops most of the other work's preemptions) on ``n`` uniform pairs —
+    postures ``erik.random_rig.random_posture`` (end twister at 0), uniform unit
+    quaternions, numpy seed 5 — in the paper mode, the refinement without the rescue
+    and the default; with the mean combined and orientation errors."""
+    from erik.random_rig import random_posture
+
+    rng = np.random.default_rng(5)
+    P = np.array([random_posture(rng, sk) for _ in range(n)])
+    T = rng.normal(size=(n, 4))
+    T /= np.linalg.norm(T, axis=1, keepdims=True)
+    modes = {"paper": erik.Hyperparameters(posture_refinement=False, rescue=False)}
+    modes["no rescue"] = erik.Hyperparameters(rescue=False)
+    modes["default"] = erik.Hyperparameters()
+    paper_mean = 0.0
+    for mode, hp in modes.items():
+        solver = erik.Solver(sk, hp)
+        solver.solve_pairs(P[:2], T[:2])
+        best = np.full(n, np.inf)
+        for _ in range(runs):
+            b = solver.solve_pairs(P, T)
+            best = np.minimum(best, b.seconds)
+        paper_mean = paper_mean or float(best.mean())
+        print(
+            f"kernel pairs {mode:<9} ({n} pairs, min of {runs} runs): {stats(best)}, mean / paper's mean "
+            f"{best.mean() / paper_mean:.2f}; mean combined {b.error.mean():.6f}, orientation "
+            f"{b.orientation_error.mean():.6f}"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="C")
@@ -250,9 +286,20 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--steps", action="store_true", help="also time the parts of one call")
     ap.add_argument("--before", metavar="REV", help="also compare with erik/solver.py at this git revision")
+    ap.add_argument(
+        "--kernel-pairs",
+        type=int,
+        metavar="N",
+        help="only: kernel per mode on N uniform pairs (docs/erik-algorithm.md)",
+    )
+    ap.add_argument("--runs", type=int, default=3, help="runs of --kernel-pairs (per-sample minimum)")
     args = ap.parse_args()
     set_num_threads(1)
     sk = erik.preset(args.preset)
+    if args.kernel_pairs:
+        print(f"preset {args.preset}, numba threads {erik.Solver.threads()}, load average {os.getloadavg()[0]:.2f}")
+        kernel_pairs(sk, args.kernel_pairs, args.runs)
+        return
     P, T = samples(sk, args.calls, args.seed)
     gp, gt = (int(v) for v in args.grid.split("x"))
     GP, GT = samples(sk, max(gp, gt), args.seed + 1)
