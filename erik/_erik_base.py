@@ -205,7 +205,7 @@ def ccd_test(t: Vec3, ee: Vec3, precision: float) -> tuple[bool, float]:
     return e <= precision, e
 
 
-@njit
+@njit(inline="always")
 def solution_error(
     chain: Chain, prm: KernelParams, target: Quat, Om: FloatArray, pos: FloatArray, opos: FloatArray
 ) -> tuple[float, float, float]:
@@ -271,7 +271,8 @@ def score_keep(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
         s.state[0] = e
         s.state[1] = eo
         s.state[2] = ep
-        s.best[:] = s.th[:]
+        for k in range(s.th.shape[0]):  # an element loop: a slice copy costs reference counting
+            s.best[k] = s.th[k]
     return e
 
 

@@ -37,7 +37,7 @@ from .rotations import (
 from .skeleton import Skeleton
 
 
-@njit
+@njit(inline="always")
 def orientation_error_kernel(end_q: Quat, target: Quat, aim: Vec3, symmetric: bool) -> float:
     """Algorithm 5: Z(τ, Ω_EE), and with SymmetricEndpoint also Z(τ, QAA(Ω_EE·aim, π)·Ω_EE).
 
@@ -53,7 +53,7 @@ def orientation_error_kernel(end_q: Quat, target: Quat, aim: Vec3, symmetric: bo
     return e
 
 
-@njit
+@njit(inline="always")
 def posture_error_kernel(
     counted: IntArray, root_dir: FloatArray, alpha: float, pos_sol: FloatArray, pos_post: FloatArray
 ) -> float:

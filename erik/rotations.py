@@ -153,27 +153,6 @@ def vscale(a: Vec3, s: float) -> Vec3:
 
 
 @njit
-def vadd(a: Vec3, b: Vec3) -> Vec3:
-    """a + b."""
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
-
-
-@njit
-def vsub(a: Vec3, b: Vec3) -> Vec3:
-    """a − b."""
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-@njit
-def vunit(a: Vec3) -> Vec3:
-    """a / |a|; the zero vector for a (near-)zero a."""
-    n = vnorm(a)
-    if n < EPS:
-        return (0.0, 0.0, 0.0)
-    return (a[0] / n, a[1] / n, a[2] / n)
-
-
-@njit
 def vproj_plane(x: Vec3, n: Vec3) -> Vec3:
     """proj_x n: projection of x onto the plane whose (unit) normal is n (docs/conventions.md §5)."""
     d = vdot(x, n)
@@ -220,14 +199,6 @@ def qstore(arr: FloatArray, k: int, q: Quat) -> None:
     arr[k, 1] = q[1]
     arr[k, 2] = q[2]
     arr[k, 3] = q[3]
-
-
-@njit
-def vstore(arr: FloatArray, k: int, v: Vec3) -> None:
-    """Write vector v into row k of an (n, 3) array."""
-    arr[k, 0] = v[0]
-    arr[k, 1] = v[1]
-    arr[k, 2] = v[2]
 
 
 # --- composed rotations ------------------------------------------------------------
@@ -318,7 +289,6 @@ def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
     a = _components(q, 4, "quaternion")
     b = _components(v, 3, "vector")
     w, x, y, z = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    # t = 2 (q_v × v); v' = v + w t + q_v × t
     tx = 2.0 * (y * b[..., 2] - z * b[..., 1])
     ty = 2.0 * (z * b[..., 0] - x * b[..., 2])
     tz = 2.0 * (x * b[..., 1] - y * b[..., 0])
