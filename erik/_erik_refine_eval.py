@@ -16,23 +16,9 @@ import math
 from ._erik_base import G_AXIS, G_SEG, Chain, Scratch, aim_of, geo_vec
 from ._jit import njit
 from ._types import FloatArray
+from .error_function import orientation_error_kernel
 from .hyperparameters import KernelParams
-from .rotations import Quat, Vec3, qaa, qdist, qfrom_array, qmul, qrot
-
-
-@njit(inline="always")
-def _orientation(end_q: Quat, target: Quat, aim: Vec3, symmetric: bool) -> float:
-    """Algorithm 5 as ``erik.error_function.orientation_error_kernel`` (same operations,
-    so the same bits), inlined into its callers: a call left to it keeps numba from
-    pruning the reference counting of the bundles' arrays (docs/erik-algorithm.md,
-    "Posture refinement and rescue", speed)."""
-    e = qdist(target, end_q)
-    if symmetric:
-        xi = qmul(qaa(qrot(end_q, aim), math.pi), end_q)
-        e2 = qdist(target, xi)
-        if e2 < e:
-            e = e2
-    return e
+from .rotations import Quat, qaa, qfrom_array, qmul, qrot
 
 
 @njit
@@ -107,7 +93,7 @@ def error_flat(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
     """The combined error (Eq. 19, Algorithm 4) of Θ's frames in the scratch: the same
     value as ``solution_error(...)[0]``."""
     n = s.th.shape[0]
-    eo = _orientation(qfrom_array(s.Om, n - 1), tau, aim_of(chain), prm.symmetric)
+    eo = orientation_error_kernel(qfrom_array(s.Om, n - 1), tau, aim_of(chain), prm.symmetric)
     ep = _posture(chain, prm.alpha, s, n, (1.0, 0.0, 0.0, 0.0))
     return prm.w_orientation * eo + prm.w_posture * ep
 
@@ -120,5 +106,5 @@ def predict(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, k: int, a: f
     to rounding, ≈ 1e-16). Frames of Θ current; nothing changes."""
     n = s.th.shape[0]
     rot = qaa(qrot(qfrom_array(s.Q, k), geo_vec(chain.geo, k, G_AXIS)), a - s.th[k])
-    eo = _orientation(qmul(rot, qfrom_array(s.Om, n - 1)), tau, aim_of(chain), prm.symmetric)
+    eo = orientation_error_kernel(qmul(rot, qfrom_array(s.Om, n - 1)), tau, aim_of(chain), prm.symmetric)
     return prm.w_orientation * eo + prm.w_posture * _posture(chain, prm.alpha, s, k, rot)
