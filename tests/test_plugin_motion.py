@@ -27,7 +27,7 @@ import sys
 
 import numpy as np
 import pytest
-from blender_session import CHAIN, FREE, LIMITS, deg_between, requires_bpy, run_session
+from blender_session import CHAIN, build_arm, deg_between, requires_bpy, run_session
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 F = 24  # frames 1..F
@@ -239,43 +239,9 @@ def _child(out: str) -> None:  # pragma: no cover - runs inside the Blender subp
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 1, F
     scene.render.fps, scene.render.fps_base = 24, 1.0
-    unit = {"X": (1, 0, 0), "Y": (0, 1, 0), "Z": (0, 0, 1)}
 
-    # --- the arm: bends, rolls, one free IK axis and IK limits per bone, a rotated, moved object
-    arm_data = bpy.data.armatures.new("Arm")
-    arm = bpy.data.objects.new("Arm", arm_data)
-    scene.collection.objects.link(arm)
-    arm.location, arm.rotation_euler = (0.3, -0.2, 0.1), (0.3, -0.2, 0.7)
-    bpy.context.view_layer.objects.active = arm
-    bpy.ops.object.mode_set(mode="EDIT")
-    eb = arm_data.edit_bones
-    heads = [(0, 0.1, 0.5), (0.05, 0.2, 1.4), (0.4, 0.0, 2.1), (0.9, -0.3, 2.5), (1.1, -0.2, 3.3), (1.5, 0.3, 3.7)]
-    rolls = [0.3, 0.4, -0.7, 1.2, 0.3]
-    prev = None
-    for i, name in enumerate(CHAIN):
-        b = eb.new(name)
-        b.head, b.tail, b.roll, b.parent = heads[i], heads[i + 1], rolls[i], prev
-        b.use_connect = prev is not None
-        prev = b
-    bpy.ops.object.mode_set(mode="OBJECT")
-    for name in CHAIN:
-        pb = arm.pose.bones[name]
-        pb.rotation_mode = "XYZ" if name == "wrist" else "QUATERNION"
-        for ax in "xyz":
-            setattr(pb, f"lock_ik_{ax}", ax.upper() != FREE[name])
-        a = FREE[name].lower()
-        setattr(pb, f"use_ik_limit_{a}", True)
-        setattr(pb, f"ik_min_{a}", LIMITS[name][0])
-        setattr(pb, f"ik_max_{a}", LIMITS[name][1])
-
-    def set_angles(angles):
-        for name, ang in zip(CHAIN, angles, strict=True):
-            pb = arm.pose.bones[name]
-            q = mathutils.Quaternion(unit[FREE[name]], ang)
-            if pb.rotation_mode == "QUATERNION":
-                pb.rotation_quaternion = q
-            else:
-                pb.rotation_euler = q.to_euler(pb.rotation_mode)
+    # --- the arm (tests/blender_session.py)
+    arm, set_angles = build_arm(scene)
 
     def tip_world():
         bpy.context.view_layer.update()
