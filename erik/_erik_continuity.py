@@ -52,6 +52,15 @@ STEP_ORIENTATION = 1e-5
 
 
 @njit
+def _bound(prm: KernelParams, e: float, slack: float) -> float:
+    """The highest combined error that counts as tied with ``e``: ``e + slack``, and no
+    higher than the threshold when ``e`` is within it (a converged solve stays converged)."""
+    if e <= prm.threshold:
+        return min(e + slack, prm.threshold)
+    return e + slack
+
+
+@njit
 def _pick(prm: KernelParams, s: Scratch, near_only: bool) -> int:
     """Rule 1 over the kept candidates (all, or only those within ``FAR``); -1 if none."""
     c = int(s.state[ST_CANDIDATES])
@@ -62,9 +71,7 @@ def _pick(prm: KernelParams, s: Scratch, near_only: bool) -> int:
         emin = min(emin, s.cerr[i, 0])
     if emin == math.inf:
         return -1
-    bound = emin + prm.tie
-    if emin <= prm.threshold:
-        bound = min(bound, prm.threshold)
+    bound = _bound(prm, emin, prm.tie)
     win = -1
     for i in range(c):
         e, d = s.cerr[i, 0], s.cerr[i, 3]
@@ -84,10 +91,7 @@ def _nearest(prm: KernelParams, s: Scratch) -> int:
     near = _pick(prm, s, True)
     if near < 0:
         return win
-    bound = s.cerr[win, 0] + FAR_GAIN
-    if s.cerr[win, 0] <= prm.threshold:
-        bound = min(bound, prm.threshold)
-    return near if s.cerr[near, 0] <= bound else win
+    return near if s.cerr[near, 0] <= _bound(prm, s.cerr[win, 0], FAR_GAIN) else win
 
 
 @njit
@@ -104,11 +108,8 @@ def _step_limited(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, w: int
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     refine(boxed, prm, tau, s)
     e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
-    bound = s.cerr[w, 0] + prm.tie
-    if s.cerr[w, 0] <= prm.threshold:
-        bound = min(bound, prm.threshold)
     c = int(s.state[ST_CANDIDATES])
-    if e > bound or eo > s.cerr[w, 1] + STEP_ORIENTATION or c >= s.cand.shape[0]:
+    if e > _bound(prm, s.cerr[w, 0], prm.tie) or eo > s.cerr[w, 1] + STEP_ORIENTATION or c >= s.cand.shape[0]:
         return w
     push_candidate(s, s.th, e, eo, ep)
     return c
