@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 import time
 import timeit
 from collections.abc import Callable
@@ -45,6 +46,9 @@ from erik._erik_pipeline import erik_solve
 from erik._jit import set_num_threads
 from erik.result import STATUSES, Result
 from erik.solver_call import FAST_TOLERANCE, REFUSED, solve_call
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from call_path import samples  # noqa: E402  (benchmarks/call_path.py: the same pairs)
 
 
 @numba.njit(cache=True)
@@ -120,17 +124,6 @@ def entry(dispatcher: Any, *args: Any) -> Callable[..., Any]:
     dispatcher(*args)
     want = tuple(dispatcher.typeof_pyval(a) for a in args)
     return next(r.entry_point for sig, r in dispatcher.overloads.items() if tuple(sig) == want)
-
-
-def samples(sk: erik.Skeleton, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` postures (uniform in the limits, end twister at 0) and ``n`` unit quaternions."""
-    rng = np.random.default_rng(seed)
-    P = rng.uniform(sk.lower, sk.upper, size=(n, sk.n_joints))
-    if sk.is_twister[-1]:
-        P[:, -1] = 0.0
-    T = rng.normal(size=(n, 4))
-    T /= np.linalg.norm(T, axis=1, keepdims=True)
-    return P, T
 
 
 def line(name: str, x: np.ndarray) -> str:
