@@ -229,7 +229,7 @@ def _ns_trial(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, beta: floa
 
 
 @njit
-def nullspace_refine(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
+def nullspace_refine(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, iterations: int) -> float:
     """Refine Θ = ``s.th`` (frames current, inside the limits) along the orientation
     solutions (module docstring); leaves the refined Θ and its frames in the scratch and
     returns its combined error (never above the starting one)."""
@@ -237,7 +237,7 @@ def nullspace_refine(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> 
     cur = error_flat(chain, prm, tau, s)
     qt = branch(chain, prm, tau, qfrom_array(s.Om, n - 1))
     eta = ETA0
-    for _ in range(MAX_ITER):
+    for _ in range(iterations):
         om = qfrom_array(s.Om, n - 1)
         if qdot(qt, om) < 0.0:
             qt = (-qt[0], -qt[1], -qt[2], -qt[3])
@@ -346,7 +346,7 @@ def refine(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
     """
     e = 0.0
     for _ in range(2):
-        e0 = nullspace_refine(chain, prm, tau, s)
+        e0 = nullspace_refine(chain, prm, tau, s, MAX_ITER)
         if e0 > s.state[0] + max(HOPELESS, prm.tie):
             return e0  # a rescue seed far above the best so far: not kept, not certified
         e = certify(chain, prm, tau, s)

@@ -1,12 +1,13 @@
 """The rescue and the continuity seed: beyond the paper, after the ERIK pipeline.
 
 ``refine_and_rescue`` refines the pipeline's best solution (``erik._erik_refine``); when
-it is still above ``MIRROR_FRACTION`` × threshold, the mirror seeds: the posture Ψ with
-one bender negated (θ_k = −ψ_k into its range), the ``MIRROR_SEEDS`` of them with the
-lowest error as they stand, each refined; when still above the rescue's level, more
-seeds: the half-turn alternative of each twister of the best solution (with
-PropagateRollUp's flips where the chain allows them, Algorithm 10), then the posture
-clamped into the limits; each after the CCD attempt of the NonConvCCDTrick
+it is still above ``MIRROR_FRACTION`` × threshold, the sign seeds: the posture Ψ with one
+bender negated (θ_k = −ψ_k into its range) and the refined best solution with one bender
+negated, for every bender; each is descended (``nullspace_refine``), and the lowest, when
+within ``MIRROR_MARGIN`` of the best so far, refined in full. When still above the
+rescue's level, more seeds: the half-turn alternative of each twister of the best
+solution (with PropagateRollUp's flips where the chain allows them, Algorithm 10), then
+the posture clamped into the limits; each after the CCD attempt of the NonConvCCDTrick
 (docs/erik-algorithm.md, "Posture refinement and rescue").
 ``refine_previous`` is the continuity rule's seed (docs/erik-algorithm.md, "Continuity").
 Data layout and bundles: ``erik._erik_base``.
@@ -18,18 +19,21 @@ import math
 
 from ._erik_base import Chain, Scratch, aim_of, push_candidate, score_keep, solution_error
 from ._erik_ccd import ccd_attempt
-from ._erik_refine import SAME_BASIN, refine
+from ._erik_refine import SAME_BASIN, nullspace_refine, refine
 from ._erik_refine_eval import fk_flat
 from ._jit import njit
+from ._types import FloatArray
 from .hyperparameters import KernelParams
 from .joint_model import nearest_turn, safe_angle
 from .rotations import Quat, qrot
 
-#: The mirror seeds run while the refined error is above this fraction of the threshold
+#: The sign seeds run while the refined error is above this fraction of the threshold
 #: (0.125 × 0.04 = 0.005: below it no seed can gain more than 0.005, issue 12's yardstick).
 MIRROR_FRACTION = 0.125
-#: How many mirror seeds are refined at most (1 or 2: the lowest unrefined errors first).
-MIRROR_SEEDS = 1
+#: The lowest descended sign seed is refined in full only when its error is below the
+#: best so far plus this [combined error] (the full refinement rarely gains more).
+MIRROR_MARGIN = 0.002
+SEED_ITER = 10
 
 
 @njit
@@ -78,29 +82,45 @@ def mirror_seed(chain: Chain, s: Scratch, k: int) -> bool:
 
 
 @njit
-def _mirror_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
-    """The mirror seeds (module docstring): every bender's ``mirror_seed`` scored as it
-    stands (FK and the combined error, no refinement), then the ``MIRROR_SEEDS`` lowest
-    refined in that order while the best is above ``MIRROR_FRACTION`` × threshold."""
+def negated_seed(chain: Chain, s: Scratch, src: FloatArray, k: int) -> bool:
+    """Θ = ``src`` (n,) [rad] with bender k negated, θ_k = −src_k into its range (the
+    other sign pattern of one bend, as ``mirror_seed``, of a solution instead of Ψ).
+    Returns False (Θ unset) when the negated angle clamps back to src_k."""
+    m = min(max(-src[k], chain.lim[k, 0]), chain.lim[k, 1])
+    if abs(m - src[k]) < 1e-9:
+        return False
+    for j in range(s.th.shape[0]):
+        s.th[j] = src[j]
+    s.th[k] = m
+    return True
+
+
+@njit
+def _sign_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
+    """The sign seeds (module docstring): for every bender k, ``mirror_seed`` (Ψ with k
+    negated) and ``negated_seed`` of the best solution so far, each descended by
+    ``nullspace_refine`` from where it stands (no certification); the lowest, when below
+    the best plus ``MIRROR_MARGIN``, is refined in full (descent and certification) and
+    kept if better. Working memory: ``s.box[:, 0]`` the best solution before the seeds,
+    ``s.pth`` the lowest descended seed (both free after the pipeline; the continuity
+    rule sets ``box`` itself)."""
     n = s.th.shape[0]
-    i1, i2 = -1, -1
-    e1, e2 = math.inf, math.inf
-    for k in range(n):
-        if chain.jf[k, 0] == 1 or not mirror_seed(chain, s, k):
+    src = s.box[:, 0]
+    src[:] = s.best[:]
+    low = math.inf
+    for c in range(2 * n):
+        k = c % n
+        if chain.jf[k, 0] == 1:
+            continue
+        if not (mirror_seed(chain, s, k) if c < n else negated_seed(chain, s, src, k)):
             continue
         fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-        e = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)[0]
-        if e < e1:
-            i2, e2 = i1, e1
-            i1, e1 = k, e
-        elif e < e2:
-            i2, e2 = k, e
-    level = MIRROR_FRACTION * prm.threshold
-    for c in range(MIRROR_SEEDS):
-        k = i1 if c == 0 else i2
-        if k < 0 or s.state[0] <= level:
-            return
-        mirror_seed(chain, s, k)
+        e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
+        if e < low:
+            low = e
+            s.pth[:] = s.th[:]
+    if low < s.state[0] + MIRROR_MARGIN:
+        s.th[:] = s.pth[:]
         fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
         _refine_keep(chain, prm, tau, s, has_prev)
 
@@ -156,7 +176,7 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
     if not prm.rescue:
         return
     if s.state[0] > MIRROR_FRACTION * prm.threshold:
-        _mirror_rescue(chain, prm, tau, s, has_prev)
+        _sign_rescue(chain, prm, tau, s, has_prev)
     if s.state[0] <= prm.rescue_level:
         return
     tdir = qrot(tau, aim_of(chain))

@@ -1,9 +1,12 @@
-"""The rescue's mirror seeds (issue 12 item 1), judged with maths written apart from erik.
+"""The rescue's sign seeds (issue 12 item 1), judged with maths written apart from erik.
 
 The samples below are uniform preset samples (benchmarks/oracle_gap.py's kind: a root and
-an end-point twister at 0, uniform unit quaternions) on which ERIK's refined result was
-more than 0.005 above the best point benchmarks/oracle.py found — before the mirror seeds
-(docs/erik-algorithm.md, "Posture refinement and rescue"). The oracle's best point is kept
+an end-point twister at 0, uniform unit quaternions) and one random rig
+(``erik.random_rig``: tilted axes, a zero-length segment, a zero-width range, a range
+beyond ±π) on which ERIK's refined result was more than 0.005 above the best point
+benchmarks/oracle.py found — the D and G ones before the mirror seeds, the F and rig ones
+before the sign seeds of every bender (docs/erik-algorithm.md, "Posture refinement and
+rescue"). The oracle's best point is kept
 as a witness; every error here is computed by this file's own FK (tests/independent_maths.py)
 and its own reading of the paper's error (Eq. 19–22, docs/conventions.md §2).
 """
@@ -48,7 +51,71 @@ CASES = [
         [0.398963, 0.147557, -0.468426, 0.774359],
         [1.570424, 0.652259, -0.21876, -1.28688, 1.027138, 0.815183, -1.127441, 1.570796],
     ),
+    (
+        "F",
+        [0.0, 1.492791, -0.751935, -0.540893, -1.329826, 0.0],
+        [0.23494, -0.650371, -0.454306, 0.561629],
+        [-0.521422, -1.492743, 0.78391, 0.540666, -1.329826, -1.345212],
+    ),
+    (
+        "F",
+        [0.0, -0.775815, 0.47559, -0.651009, 0.413994, 0.0],
+        [-0.519722, 0.357675, -0.715915, 0.299038],
+        [-0.51286, -0.775824, -0.475599, 0.651006, 0.356361, -1.269638],
+    ),
+    (
+        "rig",
+        [1.398541, 1.396783, 0.981574, -1.325742, 0.193093, 1.697916, 0.946465, 0.028309, 8.185454],
+        [-0.321843, 0.366684, 0.779419, 0.393022],
+        [1.398541, 1.551551, 0.715178, -1.325761, -0.340664, 1.697916, 2.440973, 0.463613, 6.573653],
+    ),
 ]
+
+#: The random rig of CASES (benchmarks/oracle_gap.py's generator, seed 3, sample 73): axes,
+#: segments and limits [rad] — tilted axes, a zero-length segment (joint 6), a zero-width
+#: range (joint 5) and one beyond ±π (joint 8, 4.68..10.52).
+RIG = (
+    [
+        (0.230542, -0.972959, 0.014188),
+        (0.187095, 0.312094, -0.931446),
+        (0.0, 0.0, 1.0),
+        (-0.972295, 0.157184, -0.17302),
+        (-0.835175, -0.03036, -0.549146),
+        (0.0, -1.0, 0.0),
+        (0.866211, 0.442162, 0.232745),
+        (1.0, 0.0, 0.0),
+        (0.59326, -0.786712, -0.170667),
+    ],
+    [
+        (0.618099, 0.049408, 0.014276),
+        (-0.412604, -0.161604, -0.290841),
+        (0.0, 0.717412, 0.0),
+        (0.0, 0.72792, 0.0),
+        (0.0, 1.097648, 0.0),
+        (0.0, 0.461261, 0.0),
+        (0.0, 0.0, 0.0),
+        (0.275971, 0.140871, 0.074151),
+        (-0.192718, 0.255561, 0.055441),
+    ],
+    [
+        (-math.pi, math.pi),
+        (-0.539718, 3.05926),
+        (0.147785, 1.400819),
+        (-1.630692, 1.259694),
+        (-1.492004, 1.492004),
+        (1.697916, 1.697916),
+        (-0.947404, 2.795695),
+        (-0.503012, 0.503012),
+        (4.683904, 10.518647),
+    ],
+)
+
+
+def _skeleton(name: str) -> erik.Skeleton:
+    if name != "rig":
+        return erik.preset(name)
+    joints = (erik.Joint(f"j{i}", a, s, lo, hi) for i, (a, s, (lo, hi)) in enumerate(zip(*RIG, strict=True)))
+    return erik.Skeleton(tuple(joints), name="random73")
 
 
 def _directions(sk: erik.Skeleton) -> np.ndarray:
@@ -101,9 +168,9 @@ def _combined(sk: erik.Skeleton, th: np.ndarray, tau: np.ndarray, psi: np.ndarra
 
 
 @pytest.mark.parametrize("case", range(len(CASES)))
-def test_the_mirror_seeds_find_what_the_oracle_found(case: int) -> None:
+def test_the_sign_seeds_find_what_the_oracle_found(case: int) -> None:
     name, psi, tau, witness = CASES[case]
-    sk = erik.preset(name)
+    sk = _skeleton(name)
     psi, tau = np.array(psi), np.array(tau) / np.linalg.norm(tau)
     witness = np.clip(witness, sk.lower, sk.upper)
     best = _combined(sk, witness, tau, psi)
