@@ -27,7 +27,7 @@ joint moved by more than 0.05 rad with its kind (T twister / B bender), ERIK's a
 best angle, and what the move looks like — ``half-turn`` (≈ ±π), ``−ψ`` (the best angle
 is the negated posture angle), ``−erik`` (ERIK's angle negated), ``at limit``; and ERIK's
 error with the refinement alone (``rescue=False``) and which of the rescue's seeds that
-error let run (the mirror seed above 0.125 × threshold, the half-turns above the rescue's
+error let run (the sign seeds above 0.125 × threshold, the half-turns above the rescue's
 level; docs/erik-algorithm.md, "Posture refinement and rescue").
 """
 
@@ -119,7 +119,7 @@ def _solvers(skeleton: Any) -> tuple[dict[str, Any], orc.Oracle]:
 
 
 def _mirror_level(erik: Any) -> float:
-    """The refined error above which the rescue's mirror seed runs (0 when this erik has none)."""
+    """The refined error above which the rescue's sign seeds run (0 when this erik has none)."""
     try:
         from erik._erik_rescue import MIRROR_FRACTION
     except ImportError:
@@ -183,7 +183,7 @@ def why(row: dict[str, Any], mode: str, index: int, erik_error: float) -> str:
     alone = row["alone"]
     ran = ""
     if alone is not None:
-        seeds = "no seed ran" if alone <= row["mirror"] else "mirror seed ran"
+        seeds = "no seed ran" if alone <= row["mirror"] else "sign seeds ran"
         if alone > row["level"]:
             seeds += ", half-turns ran"
         ran = f"; refinement alone {alone:.4f} ({seeds})"

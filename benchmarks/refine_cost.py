@@ -151,7 +151,7 @@ def units(chain, lut, prm, p, t, reps, out):  # type: ignore[no-untyped-def]
     return acc
 
 
-def counts(preset: str, pairs: int, seed: int) -> None:
+def counts(preset: str, pairs: int, total: int, seed: int) -> None:
     """Print the calls per solve of the refinement's parts (plain Python: run this with
     ``NUMBA_DISABLE_JIT=1``, as ``--counts`` does in a subprocess)."""
     import collections
@@ -179,7 +179,7 @@ def counts(preset: str, pairs: int, seed: int) -> None:
     wrap(_erik_refine, "certify", "certification passes")
     wrap(_erik_refine, "predict", "predict calls")
     sk = erik.preset(preset)
-    P, T = samples(sk, pairs, seed)
+    P, T = samples(sk, total, seed)  # the timed pairs' first ``pairs`` (same draw)
     solver = erik.Solver(sk)
     for i in range(pairs):
         solver.solve(T[i], P[i])
@@ -196,7 +196,7 @@ def main() -> None:
     ap.add_argument("--count-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.count_only:
-        counts(args.preset, args.counts, args.seed)
+        counts(args.preset, min(args.counts, args.pairs), args.pairs, args.seed)
         return
     set_num_threads(1)
     sk = erik.preset(args.preset)
@@ -204,6 +204,8 @@ def main() -> None:
     T = unit_rows(T)  # as Solver.solve_pairs normalises them (the same bits)
     solver = erik.Solver(sk)
     c, lut, prm = solver._chain, solver._lut, solver._prm
+    # the replica follows the default path: refinement and rescue on
+    assert prm.refine and prm.rescue, "refine_cost.py replicates the default hyperparameters only"
     sec = None
     err = np.zeros((len(P), len(STAGES)))
     ran = np.zeros((len(P), len(STAGES)))
@@ -247,6 +249,7 @@ def main() -> None:
     )
     if args.counts:
         cmd = [sys.executable, os.path.abspath(__file__), "--preset", args.preset, "--seed", str(args.seed)]
+        cmd += ["--pairs", str(args.pairs)]
         cmd += ["--counts", str(args.counts), "--count-only"]
         subprocess.run(cmd, check=True, env={**os.environ, "NUMBA_DISABLE_JIT": "1"})
 

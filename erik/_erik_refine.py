@@ -19,16 +19,19 @@ With ``Hyperparameters.posture_refinement`` the best solution is then refined
   dθ = −J⁺ r − η (I − J⁺J) g with J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ (a 3 × 3 Cholesky solve),
   the columns of joints at a limit whose step points outward removed (active set);
   backtracking on the combined error itself, every trial clamped into the limits. It
-  stops when an iteration gains less than ``TOL``, or after ``MAX_ITER``; a Θ already
+  stops when an iteration gains less than ``TOL``, or after its ``iterations``
+  (``MAX_ITER`` for a refinement); a Θ already
   stationary (projected gradient and residual ≈ 0) costs one evaluation of J and g.
 * ``certify``: a coordinate pattern search ending at ±``STEP_MIN`` on every joint, so
   that no such step lowers the error (issue 12's certification).
-* ``refine_and_rescue`` (``erik._erik_rescue``): when the refined result is still above the threshold, more
-  seeds: the half-turn alternative of each twister of the best solution (with
-  PropagateRollUp's flips where the chain allows them, Algorithm 10), then, if still
-  above, the posture clamped into the limits; each followed by the CCD attempt of the
-  NonConvCCDTrick and refined, the best solution seen kept, no seed after one within the
-  threshold.
+* ``refine_and_rescue`` (``erik._erik_rescue``): when the refined result is still above
+  ``MIRROR_FRACTION`` × threshold, the sign seeds (for every bender, Ψ and the best
+  solution with it negated, each descended, the lowest refined in full); when above the
+  rescue's level (``rescue_fraction`` × threshold), the half-turn alternative of each
+  twister of the best solution (with PropagateRollUp's flips where the chain allows
+  them, Algorithm 10), then the posture clamped into the limits, each followed by the
+  CCD attempt of the NonConvCCDTrick and refined; the best solution seen kept, no seed
+  after one within the rescue's level.
 
 Working memory (no allocation per call): the pipeline's forward-phase and posture frames
 of ``Scratch``, free once the pipeline has ended: ``pQ[:, :3]`` the world axes a_k,
@@ -231,8 +234,9 @@ def _ns_trial(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, beta: floa
 @njit
 def nullspace_refine(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, iterations: int) -> float:
     """Refine Θ = ``s.th`` (frames current, inside the limits) along the orientation
-    solutions (module docstring); leaves the refined Θ and its frames in the scratch and
-    returns its combined error (never above the starting one)."""
+    solutions (module docstring), at most ``iterations`` iterations; leaves the refined Θ
+    and its frames in the scratch and returns its combined error (never above the
+    starting one)."""
     n = s.th.shape[0]
     cur = error_flat(chain, prm, tau, s)
     qt = branch(chain, prm, tau, qfrom_array(s.Om, n - 1))

@@ -19,10 +19,9 @@ import math
 
 from ._erik_base import Chain, Scratch, aim_of, push_candidate, score_keep, solution_error
 from ._erik_ccd import ccd_attempt
-from ._erik_refine import SAME_BASIN, nullspace_refine, refine
+from ._erik_refine import MAX_ITER, SAME_BASIN, nullspace_refine, refine
 from ._erik_refine_eval import fk_flat
 from ._jit import njit
-from ._types import FloatArray
 from .hyperparameters import KernelParams
 from .joint_model import nearest_turn, safe_angle
 from .rotations import Quat, qrot
@@ -33,7 +32,9 @@ MIRROR_FRACTION = 0.125
 #: The lowest descended sign seed is refined in full only when its error is below the
 #: best so far plus this [combined error] (the full refinement rarely gains more).
 MIRROR_MARGIN = 0.002
-SEED_ITER = 10
+#: Descent iterations of each sign seed before they are compared: the refinement's own
+#: ``MAX_ITER`` (shorter descents mis-rank them: docs/erik-algorithm.md).
+SEED_ITER = MAX_ITER
 
 
 @njit
@@ -72,6 +73,8 @@ def mirror_seed(chain: Chain, s: Scratch, k: int) -> bool:
     lo = chain.lim[k, 0]
     hi = chain.lim[k, 1]
     a = safe_angle(lo, hi, s.posture[k], False)
+    # −ψ_k clamped, also on a range beyond ±π: its representative modulo 2π inside the
+    # range (the same pose) was measured worse on random rigs (docs/erik-algorithm.md)
     m = min(max(-s.posture[k], lo), hi)
     if abs(m - a) < 1e-9:
         return False
@@ -82,10 +85,11 @@ def mirror_seed(chain: Chain, s: Scratch, k: int) -> bool:
 
 
 @njit
-def negated_seed(chain: Chain, s: Scratch, src: FloatArray, k: int) -> bool:
-    """Θ = ``src`` (n,) [rad] with bender k negated, θ_k = −src_k into its range (the
-    other sign pattern of one bend, as ``mirror_seed``, of a solution instead of Ψ).
-    Returns False (Θ unset) when the negated angle clamps back to src_k."""
+def negated_seed(chain: Chain, s: Scratch, k: int) -> bool:
+    """Θ = the best solution so far (``s.best``) with bender k negated: θ_k = −best_k
+    clamped into its range, as ``mirror_seed`` does with Ψ. Returns False (Θ unset) when
+    the negated angle comes back to best_k (best_k = 0, or clamped back)."""
+    src = s.best
     m = min(max(-src[k], chain.lim[k, 0]), chain.lim[k, 1])
     if abs(m - src[k]) < 1e-9:
         return False
@@ -98,21 +102,19 @@ def negated_seed(chain: Chain, s: Scratch, src: FloatArray, k: int) -> bool:
 @njit
 def _sign_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
     """The sign seeds (module docstring): for every bender k, ``mirror_seed`` (Ψ with k
-    negated) and ``negated_seed`` of the best solution so far, each descended by
-    ``nullspace_refine`` from where it stands (no certification); the lowest, when below
-    the best plus ``MIRROR_MARGIN``, is refined in full (descent and certification) and
-    kept if better. Working memory: ``s.box[:, 0]`` the best solution before the seeds,
-    ``s.pth`` the lowest descended seed (both free after the pipeline; the continuity
-    rule sets ``box`` itself)."""
+    negated) and ``negated_seed`` (the best so far with k negated), each descended by
+    ``nullspace_refine`` from where it stands (``SEED_ITER`` iterations, no
+    certification); the lowest, when below the best plus ``MIRROR_MARGIN``, is refined in
+    full (descent and certification) and kept if better. ``s.best`` does not change
+    until then (a descent leaves it alone). Working memory: ``s.pth``, the lowest
+    descended seed (free once the pipeline has ended)."""
     n = s.th.shape[0]
-    src = s.box[:, 0]
-    src[:] = s.best[:]
     low = math.inf
     for c in range(2 * n):
         k = c % n
         if chain.jf[k, 0] == 1:
             continue
-        if not (mirror_seed(chain, s, k) if c < n else negated_seed(chain, s, src, k)):
+        if not (mirror_seed(chain, s, k) if c < n else negated_seed(chain, s, k)):
             continue
         fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
         e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
