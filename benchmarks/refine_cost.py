@@ -10,7 +10,8 @@ numba thread, per-sample minimum of ``--runs`` runs:
   timed separately by a compiled replica that calls the kernel's own functions in the
   kernel's order (``erik._erik_rescue.refine_and_rescue``): the pipeline (Algorithm 3),
   the refinement of its best, the sign seeds (above ``MIRROR_FRACTION`` × threshold),
-  the half-turn seeds and the clamped posture (above the rescue's level). For each:
+  the half-turn seeds, the clamped posture and the zero pose (above the rescue's
+  level). For each:
   median and mean [µs] over all pairs, the share of pairs it ran on, and the mean
   combined error after it. The replica's final errors are compared with
   ``Solver.solve_pairs``' (the same algorithm: equal means; compiled apart, its last bits
@@ -52,7 +53,7 @@ from erik.rotations import qfrom_array, qrot
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from call_path import samples  # noqa: E402  (benchmarks/call_path.py, beside this file)
 
-STAGES = ("pipeline", "refinement", "sign seeds", "half-turn seeds", "clamped posture")
+STAGES = ("pipeline", "refinement", "sign seeds", "half-turn seeds", "clamped posture", "zero pose")
 
 
 @njit
@@ -101,11 +102,20 @@ def staged(chain, lut, prm, P, T, sec, err, ran, angles):  # type: ignore[no-unt
             _refine_keep(chain, prm, tau, s, False)
         t5 = now()
         err[i, 4] = s.state[0]
+        if s.state[0] > prm.rescue_level:
+            ran[i, 5] = 1.0
+            for k in range(n):
+                s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], 0.0, False)
+            fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+            _refine_keep(chain, prm, tau, s, False)
+        t6 = now()
+        err[i, 5] = s.state[0]
         err[i, 0] = err[i, 1]  # the pipeline's own error is not the refined one; see below
         ran[i, 0] = ran[i, 1] = 1.0
         for k in range(n):
             angles[i, k] = min(max(s.best[k], chain.lim[k, 0]), chain.lim[k, 1])
         sec[i, 0], sec[i, 1], sec[i, 2], sec[i, 3], sec[i, 4] = t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4
+        sec[i, 5] = t6 - t5
 
 
 @njit

@@ -193,10 +193,19 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
             _refine_keep(chain, prm, tau, s, has_prev)
     if s.state[0] <= prm.rescue_level:
         return
-    # last seed: the posture clamped into the limits, then the CCD attempt (after the
-    # half-turns, which on C make it redundant: docs/erik-algorithm.md)
+    # the posture clamped into the limits, then the CCD attempt (after the half-turns,
+    # which on C make it redundant: docs/erik-algorithm.md)
     for k in range(n):
         s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     ccd_attempt(chain, prm, tau, tdir, s)
+    _refine_keep(chain, prm, tau, s, has_prev)
+    if s.state[0] <= prm.rescue_level:
+        return
+    # last seed: the zero pose clamped into the limits, refined without the CCD attempt
+    # (the NonConvCCDTrick's second start, Algorithm 3 line 28, walks away from it; here
+    # the descent keeps its basin: docs/erik-algorithm.md)
+    for k in range(n):
+        s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], 0.0, False)
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     _refine_keep(chain, prm, tau, s, has_prev)

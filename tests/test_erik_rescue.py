@@ -214,3 +214,40 @@ def test_a_mirrored_bender_costs_no_posture_error_on_the_presets(name: str) -> N
             th = psi.copy()
             th[k] = -th[k]
             assert _posture(sk, th, psi) < 1e-12
+
+
+#: Samples of benchmarks/oracle_gap.py (seed 8: B sample 58, random rig 72) on which a
+#: classic solver (``dls400_nopost``) beat ERIK by more than 0.01 before the zero-pose seed
+#: (docs/erik-algorithm.md, "Posture refinement and rescue"): posture Ψ, target τ, and for
+#: the rig its axes, segments and limits [rad].
+CLASSIC_CASES = [
+    ("B", [0.0, 0.624009452, -2.176656015, 0.0], [0.800882062, -0.526503529, 0.234633653, 0.16226215], None),
+    (
+        "rig",
+        [-0.683914153, 1.726800272, 0.042790052],
+        [-0.787213264, -0.323046981, -0.515131885, 0.102835137],
+        (
+            [(0.0, 1.0, 0.0), (-0.206565852, 0.659728434, 0.722557224), (1.0, 0.0, 0.0)],
+            [(0.0, 1.413869675, 0.0), (-0.193177292, 0.616968152, 0.675724696), (0.0, 1.398878779, 0.0)],
+            [(-2.101828546, 2.101828546), (-2.64242996, 2.64242996), (0.037465302, 0.044051675)],
+        ),
+    ),
+]
+
+
+@pytest.mark.parametrize("case", range(len(CLASSIC_CASES)))
+def test_no_classic_solver_beats_erik_on_the_zero_pose_samples(case: int) -> None:
+    name, psi, tau, rig = CLASSIC_CASES[case]
+    if rig is None:
+        sk = erik.preset(name)
+    else:
+        sk = erik.Skeleton(
+            tuple(erik.Joint(f"j{i}", a, s, lo, hi) for i, (a, s, (lo, hi)) in enumerate(zip(*rig, strict=True)))
+        )
+    psi, tau = np.array(psi), np.array(tau) / np.linalg.norm(tau)
+    got = np.array(erik.Solver(sk).solve(tau, psi).angles)
+    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
+    mine = _combined(sk, got, tau, psi)
+    for classic in ("dls400_nopost", "dls400", "ccd", "pinv"):
+        other = np.clip(np.array(erik.registry.get(classic, sk).solve(tau, psi).angles), sk.lower, sk.upper)
+        assert mine <= _combined(sk, other, tau, psi) + 1e-3, classic
