@@ -24,7 +24,8 @@ paper's algorithm; ``refined``: the default hyperparameters):
   fast-path checks, ``Result._make``, and the old way of calling the kernel (the named
   bundles unboxed by numba's entry point, no dispatch) for comparison;
 
-and then ERIK (default options) beside ``dls400`` (default options), median per call.
+and then ERIK (default options) beside ``dls400`` (default options), median per call: the
+two called pair by pair one right after the other, per-pair minimum of 3 rounds.
 
 With ``--before REV``, also the call path of an older commit side by side: its
 ``erik/solver.py`` (``git show REV:erik/solver.py``) loaded against today's kernel, and
@@ -32,8 +33,8 @@ both Solvers called alternately on the same pairs (same results checked bit for 
 call medians, and the median of the paired differences (before − after) [µs].
 
 With ``--kernel-pairs N`` only the kernel per mode (paper / no rescue / default) on N
-uniform pairs, per-sample minimum of ``--runs`` runs, and the ratio of its mean to the
-paper mode's (docs/erik-algorithm.md, "Posture refinement and rescue").
+uniform pairs, per-sample minimum of ``--runs`` runs (the modes interleaved run by run), and
+the ratio of its mean to the paper mode's (docs/erik-algorithm.md, "Posture refinement and rescue").
 
 Usage: python benchmarks/call_path.py [--preset C] [--calls 3000] [--grid 60x60] [--steps] [--before REV]
        python benchmarks/call_path.py --kernel-pairs 3000 [--runs 3]
@@ -249,7 +250,7 @@ def hp_modes() -> dict[str, erik.Hyperparameters]:
 
 def kernel_pairs(sk: erik.Skeleton, n: int, runs: int) -> None:
     """Kernel time per solve (``solve_pairs``' ``seconds``, per-sample minimum of ``runs``
-    runs, which drops most of the other work's preemptions) on ``n`` uniform pairs —
+    runs, the modes interleaved run by run, which drops most of the other work's preemptions) on ``n`` uniform pairs —
     postures ``erik.random_rig.random_posture`` (end twister at 0), uniform unit
     quaternions, numpy seed 5 — in the paper mode, the refinement without the rescue
     and the default; with the mean combined and orientation errors."""
@@ -262,20 +263,51 @@ def kernel_pairs(sk: erik.Skeleton, n: int, runs: int) -> None:
     modes = {"paper": erik.Hyperparameters(posture_refinement=False, rescue=False)}
     modes["no rescue"] = erik.Hyperparameters(rescue=False)
     modes["default"] = erik.Hyperparameters()
-    paper_mean = 0.0
-    for mode, hp in modes.items():
-        solver = erik.Solver(sk, hp)
+    solvers = {mode: erik.Solver(sk, hp) for mode, hp in modes.items()}
+    best = {mode: np.full(n, np.inf) for mode in modes}
+    last = {}
+    for solver in solvers.values():
         solver.solve_pairs(P[:2], T[:2])
-        best = np.full(n, np.inf)
-        for _ in range(runs):
+    # the modes interleaved run by run: a change of the shared machine's speed during the
+    # measurement then weighs on every mode alike, not on whichever ran last
+    for _ in range(runs):
+        for mode, solver in solvers.items():
             b = solver.solve_pairs(P, T)
-            best = np.minimum(best, b.seconds)
-        paper_mean = paper_mean or float(best.mean())
+            best[mode] = np.minimum(best[mode], b.seconds)
+            last[mode] = b
+    paper_mean = float(best["paper"].mean())
+    for mode in modes:
+        b = last[mode]
         print(
-            f"kernel pairs {mode:<9} ({n} pairs, min of {runs} runs): {stats(best)}, mean / paper's mean "
-            f"{best.mean() / paper_mean:.2f}; mean combined {b.error.mean():.6f}, orientation "
-            f"{b.orientation_error.mean():.6f}"
+            f"kernel pairs {mode:<9} ({n} pairs, min of {runs} interleaved runs): {stats(best[mode])}, "
+            f"mean / paper's mean {best[mode].mean() / paper_mean:.2f}; mean combined {b.error.mean():.6f}, "
+            f"orientation {b.orientation_error.mean():.6f}"
         )
+
+
+def side_by_side(sk: erik.Skeleton, P: np.ndarray, T: np.ndarray, rounds: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Wall time [s] per call of ERIK and ``dls400`` (default options both) on the same
+    pairs, called pair by pair one right after the other (which goes first alternates),
+    per-pair minimum of ``rounds`` rounds: both see the same machine at the same moment."""
+    erik_solve = erik.Solver(sk).solve
+    dls_solve = registry.get("dls400", sk).solve  # type: ignore[attr-defined]
+    for i in range(min(50, len(P))):  # warm up (compile / load the cache)
+        erik_solve(T[i], P[i])
+        dls_solve(T[i], P[i])
+    te = np.full(len(P), np.inf)
+    td = np.full(len(P), np.inf)
+    clock = time.perf_counter
+    for r in range(rounds):
+        for i in range(len(P)):
+            for which in (0, 1) if (i + r) % 2 == 0 else (1, 0):
+                t0 = clock()
+                (erik_solve if which == 0 else dls_solve)(T[i], P[i])
+                dt = clock() - t0
+                if which == 0:
+                    te[i] = min(te[i], dt)
+                else:
+                    td[i] = min(td[i], dt)
+    return te, td
 
 
 def main() -> None:
@@ -344,12 +376,12 @@ def main() -> None:
                 f"median paired difference {np.median(ta - tb) * 1e6:.2f} µs"
             )
     n = min(args.calls, 1000)
-    te = per_call(erik.Solver(sk), P[:n], T[:n])
-    td = per_call(registry.get("dls400", sk), P[:n], T[:n])
+    te, td = side_by_side(sk, P[:n], T[:n])
     ratio = np.median(td) / np.median(te)
     print(
-        f"side by side ({n} calls each, default options): erik median {np.median(te) * 1e6:.2f} µs, "
-        f"dls400 median {np.median(td) * 1e6:.2f} µs, ratio {ratio:.1f}x"
+        f"side by side ({n} pairs, each call alternating pair by pair, per-pair minimum of 3 rounds, "
+        f"default options): erik median {np.median(te) * 1e6:.2f} µs, dls400 median {np.median(td) * 1e6:.2f} µs, "
+        f"ratio {ratio:.1f}x"
     )
 
 

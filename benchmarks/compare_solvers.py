@@ -5,7 +5,9 @@ orientations (from ``orientation_cloud``), solves every posture × target pair w
 solver's ``solve_batch`` and prints, per solver: mean orientation error, mean posture
 error (raw, and weighted by w_p as in the paper's Table 9), mean combined error, the
 share of converged solves, mean iterations and the median and mean µs per solve (each
-solve timed inside the batch kernel).
+solve timed inside the batch kernel). ``erik`` is ERIK with the default hyperparameters
+(posture refinement and rescue on), ``erik_paper`` the paper's algorithm
+(``posture_refinement=False, rescue=False``).
 
 The paper's DLS comparison (§4.0.4) runs the two-priority DLS with the target flip
 for skeleton C and then drops the samples on which DLS100_nopost leaves an orientation
@@ -38,7 +40,9 @@ def main(argv: list[str] | None = None) -> int:
         "--threads", type=int, default=1, help="numba threads (default 1: per-solve times unaffected by sharing)"
     )
     ap.add_argument(
-        "--solvers", default="erik,dls100,dls400,sdls,ccd,fabrik,dls100_nopost", help="comma-separated registry names"
+        "--solvers",
+        default="erik,erik_paper,dls100,dls400,sdls,ccd,fabrik,dls100_nopost",
+        help="comma-separated registry names; erik_paper: ERIK without refinement and rescue (the paper's algorithm)",
     )
     ap.add_argument("--no-flip", action="store_true", help="run the DLS variants without the §4.0.4 target flip")
     args = ap.parse_args(argv)
@@ -69,7 +73,10 @@ def main(argv: list[str] | None = None) -> int:
         opts = {}
         if name.startswith("dls") and name[3:4].isdigit() and flip:
             opts["flip_targets"] = True
-        solver = erik.registry.get(name, sk, hp, **opts)
+        if name == "erik_paper":
+            solver = erik.registry.get("erik", sk, hp.replace(posture_refinement=False, rescue=False))
+        else:
+            solver = erik.registry.get(name, sk, hp, **opts)
         t0 = time.perf_counter()
         solver.solve_batch(P[:1], T[:1])  # compile / load the kernels
         t1 = time.perf_counter()
