@@ -24,8 +24,10 @@ paper's algorithm; ``refined``: the default hyperparameters):
   fast-path checks, ``Result._make``, and the old way of calling the kernel (the named
   bundles unboxed by numba's entry point, no dispatch) for comparison;
 
-and then ERIK (default options) beside ``dls400`` (default options), median per call: the
-two called pair by pair one right after the other, per-pair minimum of 3 rounds.
+and then ERIK (default options) beside ``dls400`` (default options) on the first
+min(``--calls``, 1000) pairs: wall time per call from Python, the two called pair by pair
+one right after the other (order alternating), the median over pairs of each pair's
+minimum of 3 rounds, and the medians of the first round alone (one timing per call).
 
 With ``--before REV``, also the call path of an older commit side by side: its
 ``erik/solver.py`` (``git show REV:erik/solver.py``) loaded against today's kernel, and
@@ -250,10 +252,11 @@ def hp_modes() -> dict[str, erik.Hyperparameters]:
 
 def kernel_pairs(sk: erik.Skeleton, n: int, runs: int) -> None:
     """Kernel time per solve (``solve_pairs``' ``seconds``, per-sample minimum of ``runs``
-    runs, the modes interleaved run by run, which drops most of the other work's preemptions) on ``n`` uniform pairs —
-    postures ``erik.random_rig.random_posture`` (end twister at 0), uniform unit
-    quaternions, numpy seed 5 — in the paper mode, the refinement without the rescue
-    and the default; with the mean combined and orientation errors."""
+    runs, which drops most of the other work's preemptions; the modes interleaved run by
+    run in a rotating order, so that a change of the machine's speed weighs on all alike)
+    on ``n`` uniform pairs — postures ``erik.random_rig.random_posture`` (end twister at
+    0), uniform unit quaternions, numpy seed 5 — in the paper mode, the refinement without
+    the rescue and the default; with the mean combined and orientation errors."""
     from erik.random_rig import random_posture
 
     rng = np.random.default_rng(5)
@@ -270,11 +273,13 @@ def kernel_pairs(sk: erik.Skeleton, n: int, runs: int) -> None:
         solver.solve_pairs(P[:2], T[:2])
     # the modes interleaved run by run: a change of the shared machine's speed during the
     # measurement then weighs on every mode alike, not on whichever ran last
-    for _ in range(runs):
-        for mode, solver in solvers.items():
-            b = solver.solve_pairs(P, T)
+    names = list(solvers)
+    for run in range(runs):
+        # the order rotates run by run: no mode always runs right after the same other one
+        for mode in names[run % len(names) :] + names[: run % len(names)]:
+            b = solvers[mode].solve_pairs(P, T)
             best[mode] = np.minimum(best[mode], b.seconds)
-            last[mode] = b
+            last[mode] = b  # the errors: the same every run (deterministic)
     paper_mean = float(best["paper"].mean())
     for mode in modes:
         b = last[mode]
@@ -285,17 +290,22 @@ def kernel_pairs(sk: erik.Skeleton, n: int, runs: int) -> None:
         )
 
 
-def side_by_side(sk: erik.Skeleton, P: np.ndarray, T: np.ndarray, rounds: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """Wall time [s] per call of ERIK and ``dls400`` (default options both) on the same
-    pairs, called pair by pair one right after the other (which goes first alternates),
-    per-pair minimum of ``rounds`` rounds: both see the same machine at the same moment."""
+def side_by_side(
+    sk: erik.Skeleton, P: np.ndarray, T: np.ndarray, rounds: int = 3
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Wall time [s] per ``solve(T[i], P[i])`` call from Python of ERIK and ``dls400``
+    (default options both) on the same pairs, called pair by pair one right after the
+    other (which goes first alternates): the per-pair minimum over ``rounds`` rounds of
+    each, and each one's times of the first round alone (one timing per call)."""
     erik_solve = erik.Solver(sk).solve
-    dls_solve = registry.get("dls400", sk).solve  # type: ignore[attr-defined]
+    dls_solve = registry.get("dls400", sk).solve
     for i in range(min(50, len(P))):  # warm up (compile / load the cache)
         erik_solve(T[i], P[i])
         dls_solve(T[i], P[i])
     te = np.full(len(P), np.inf)
     td = np.full(len(P), np.inf)
+    first_e = np.empty(len(P))
+    first_d = np.empty(len(P))
     clock = time.perf_counter
     for r in range(rounds):
         for i in range(len(P)):
@@ -305,9 +315,13 @@ def side_by_side(sk: erik.Skeleton, P: np.ndarray, T: np.ndarray, rounds: int = 
                 dt = clock() - t0
                 if which == 0:
                     te[i] = min(te[i], dt)
+                    if r == 0:
+                        first_e[i] = dt
                 else:
                     td[i] = min(td[i], dt)
-    return te, td
+                    if r == 0:
+                        first_d[i] = dt
+    return te, td, first_e, first_d
 
 
 def main() -> None:
@@ -376,12 +390,15 @@ def main() -> None:
                 f"median paired difference {np.median(ta - tb) * 1e6:.2f} µs"
             )
     n = min(args.calls, 1000)
-    te, td = side_by_side(sk, P[:n], T[:n])
-    ratio = np.median(td) / np.median(te)
+    rounds = 3
+    te, td, fe, fd = side_by_side(sk, P[:n], T[:n], rounds)
     print(
-        f"side by side ({n} pairs, each call alternating pair by pair, per-pair minimum of 3 rounds, "
-        f"default options): erik median {np.median(te) * 1e6:.2f} µs, dls400 median {np.median(td) * 1e6:.2f} µs, "
-        f"ratio {ratio:.1f}x"
+        f"side by side (the first {n} of these pairs; per pair ERIK and dls400 called one right after the "
+        f"other, order alternating; wall time per call from Python, default options, numba threads 1): "
+        f"median of the per-pair minima of {rounds} rounds: erik {np.median(te) * 1e6:.2f} µs, dls400 "
+        f"{np.median(td) * 1e6:.2f} µs, ratio {np.median(td) / np.median(te):.1f}x; first round alone "
+        f"(one timing per call): erik {np.median(fe) * 1e6:.2f} µs, dls400 {np.median(fd) * 1e6:.2f} µs, "
+        f"ratio {np.median(fd) / np.median(fe):.1f}x"
     )
 
 

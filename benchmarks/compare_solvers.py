@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--solvers",
         default="erik,erik_paper,dls100,dls400,sdls,ccd,fabrik,dls100_nopost",
-        help="comma-separated registry names; erik_paper: ERIK without refinement and rescue (the paper's algorithm)",
+        help="comma-separated registry names, or erik_paper (ERIK without refinement and rescue: the paper)",
     )
     ap.add_argument("--no-flip", action="store_true", help="run the DLS variants without the §4.0.4 target flip")
     args = ap.parse_args(argv)
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         opts = {}
         if name.startswith("dls") and name[3:4].isdigit() and flip:
             opts["flip_targets"] = True
-        if name == "erik_paper":
+        if name.lower() == "erik_paper":
             solver = erik.registry.get("erik", sk, hp.replace(posture_refinement=False, rescue=False))
         else:
             solver = erik.registry.get(name, sk, hp, **opts)
