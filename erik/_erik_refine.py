@@ -26,9 +26,10 @@ With ``Hyperparameters.posture_refinement`` the best solution is then refined
   that no such step lowers the error (issue 12's certification).
 * ``refine_and_rescue`` (``erik._erik_rescue``): when the refined result is still above
   ``MIRROR_FRACTION`` × threshold, the sign seeds (for every bender, Ψ and the best
-  solution with it negated, each descended, the lowest refined in full); when above the
-  rescue's level (``rescue_fraction`` × threshold), the half-turn alternative of each
-  twister of the best solution (with PropagateRollUp's flips where the chain allows
+  solution with it negated, each descended, the lowest refined in full); above
+  ``PAIR_FRACTION`` × threshold the pair seeds (Ψ with two benders negated, likewise);
+  when above the rescue's level (``rescue_fraction`` × threshold), the half-turn
+  alternative of each twister of the best solution (with PropagateRollUp's flips where the chain allows
   them, Algorithm 10), then the posture clamped into the limits, each followed by the
   CCD attempt of the NonConvCCDTrick and refined; the best solution seen kept, no seed
   after one within the rescue's level.

@@ -4,10 +4,12 @@
 it is still above ``MIRROR_FRACTION`` × threshold, the sign seeds: the posture Ψ with one
 bender negated (θ_k = −ψ_k into its range) and the refined best solution with one bender
 negated, for every bender; each is descended (``nullspace_refine``), and the lowest, when
-within ``MIRROR_MARGIN`` of the best so far, refined in full. When still above the
-rescue's level, more seeds: the half-turn alternative of each twister of the best
-solution (with PropagateRollUp's flips where the chain allows them, Algorithm 10), then
-the posture clamped into the limits; each after the CCD attempt of the NonConvCCDTrick
+within ``MIRROR_MARGIN`` of the best so far, refined in full. When still above
+``PAIR_FRACTION`` × threshold, the pair seeds: Ψ with two benders negated, for every two,
+compared and refined the same way. When still above the rescue's level, more seeds: the
+half-turn alternative of each twister of the best solution (with PropagateRollUp's flips
+where the chain allows them, Algorithm 10), then the posture clamped into the limits;
+each after the CCD attempt of the NonConvCCDTrick; last the zero pose clamped
 (docs/erik-algorithm.md, "Posture refinement and rescue").
 ``refine_previous`` is the continuity rule's seed (docs/erik-algorithm.md, "Continuity").
 Data layout and bundles: ``erik._erik_base``.
@@ -35,6 +37,10 @@ MIRROR_MARGIN = 0.002
 #: Descent iterations of each sign seed before they are compared: the refinement's own
 #: ``MAX_ITER`` (shorter descents mis-rank them: docs/erik-algorithm.md).
 SEED_ITER = MAX_ITER
+#: The pair seeds (Ψ with two benders negated) run while the result after the sign seeds
+#: is above this fraction of the threshold (0.25 × 0.04 = 0.01; docs/erik-algorithm.md,
+#: "Pair seeds": at 0.125 they cost ≈ 3 × as much for 0.00003 of mean combined on C).
+PAIR_FRACTION = 0.25
 
 
 @njit
@@ -128,6 +134,45 @@ def _sign_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_pre
 
 
 @njit
+def pair_seed(chain: Chain, s: Scratch, k1: int, k2: int) -> bool:
+    """Θ = Ψ clamped into the limits with benders k1 and k2 negated (``mirror_seed`` for
+    k1, then θ_k2 = −ψ_k2 into its range). Returns False (Θ unset) when either negated
+    angle clamps back to the posture's."""
+    if not mirror_seed(chain, s, k1):
+        return False
+    m = min(max(-s.posture[k2], chain.lim[k2, 0]), chain.lim[k2, 1])
+    if abs(m - s.th[k2]) < 1e-9:
+        return False
+    s.th[k2] = m
+    return True
+
+
+@njit
+def _pair_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
+    """The pair seeds: for every two benders k1 < k2, ``pair_seed`` descended by
+    ``nullspace_refine`` (``SEED_ITER`` iterations, no certification); the lowest, when
+    below the best plus ``MIRROR_MARGIN``, refined in full and kept if better (as
+    ``_sign_rescue``; working memory ``s.pth``)."""
+    n = s.th.shape[0]
+    low = math.inf
+    for k1 in range(n):
+        if chain.jf[k1, 0] == 1:
+            continue
+        for k2 in range(k1 + 1, n):
+            if chain.jf[k2, 0] == 1 or not pair_seed(chain, s, k1, k2):
+                continue
+            fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+            e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
+            if e < low:
+                low = e
+                s.pth[:] = s.th[:]
+    if low < s.state[0] + MIRROR_MARGIN:
+        s.th[:] = s.pth[:]
+        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+        _refine_keep(chain, prm, tau, s, has_prev)
+
+
+@njit
 def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> float:
     """The continuity rule's seed: the previous solution clamped into the limits,
     refined, kept if it is the best so far and as the first candidate (docs/erik-algorithm.md,
@@ -179,6 +224,8 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
         return
     if s.state[0] > MIRROR_FRACTION * prm.threshold:
         _sign_rescue(chain, prm, tau, s, has_prev)
+    if s.state[0] > PAIR_FRACTION * prm.threshold:
+        _pair_rescue(chain, prm, tau, s, has_prev)
     if s.state[0] <= prm.rescue_level:
         return
     tdir = qrot(tau, aim_of(chain))

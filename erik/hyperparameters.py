@@ -49,9 +49,11 @@ class Hyperparameters:
             rescue"): while the refined result is above 0.125 × threshold, the sign
             seeds (for every bender, the posture and the refined result with that
             bender negated; the lowest after its descent refined in full); while it is
-            above ``rescue_fraction × threshold``, the twisters' half-turn alternatives
-            and the clamped posture. ``False`` is the refinement alone, ≈ 2.7 × faster
-            on uniform C pairs (kernel mean, docs/erik-algorithm.md).
+            above 0.25 × threshold, the pair seeds (the posture with two benders
+            negated, likewise); while it is above ``rescue_fraction × threshold``, the
+            twisters' half-turn alternatives, the clamped posture and the zero pose.
+            ``False`` is the refinement alone, ≈ 3 × faster on uniform C pairs
+            (kernel mean, docs/erik-algorithm.md).
         rescue_fraction: the half-turn and clamped-posture seeds run when the refined
             error is above ``rescue_fraction × threshold``; 0.5 (on uniform C samples mean
             combined 0.01848 at 1.0, 0.01777 at 0.5 before the mirror seed; 1.0 rescues

@@ -5,8 +5,8 @@ an end-point twister at 0, uniform unit quaternions) and one random rig
 (``erik.random_rig``: tilted axes, a zero-length segment, a zero-width range, a range
 beyond ±π) on which ERIK's refined result was more than 0.005 above the best point
 benchmarks/oracle.py found — the D and G ones before the mirror seeds, the F and rig ones
-before the sign seeds of every bender (docs/erik-algorithm.md, "Posture refinement and
-rescue"). The oracle's best point is kept
+before the sign seeds of every bender, three more F ones before the pair seeds
+(docs/erik-algorithm.md, "Posture refinement and rescue"). The oracle's best point is kept
 as a witness; every error here is computed by this file's own FK (tests/independent_maths.py)
 and its own reading of the paper's error (Eq. 19–22, docs/conventions.md §2).
 """
@@ -62,6 +62,26 @@ CASES = [
         [0.0, -0.775815, 0.47559, -0.651009, 0.413994, 0.0],
         [-0.519722, 0.357675, -0.715915, 0.299038],
         [-0.51286, -0.775824, -0.475599, 0.651006, 0.356361, -1.269638],
+    ),
+    # F samples 11, 13, 42 of benchmarks/oracle_gap.py --seed 9: beyond 0.005 with the sign
+    # seeds alone (0.0165, 0.0182, 0.0191), within it with the pair seeds
+    (
+        "F",
+        [0.0, -0.558505, 1.256677, -1.109831, -1.341934, 0.0],
+        [-0.285455, 0.157313, -0.550741, 0.768409],
+        [-0.065898, 0.915892, -1.256677, -1.109826, -1.341934, 1.411407],
+    ),
+    (
+        "F",
+        [0.0, -0.987311, -0.561052, -1.510481, 1.137915, 0.0],
+        [0.082713, 0.470101, 0.65295, -0.588065],
+        [-1.236667, -0.736412, 0.562008, 1.512947, -1.137915, -1.148361],
+    ),
+    (
+        "F",
+        [0.0, -0.142568, -1.34698, -1.559809, 1.231039, 0.0],
+        [0.062396, 0.54423, 0.822523, -0.152892],
+        [-1.0021, -0.957536, 1.347066, -1.5598, -1.226288, -0.47719],
     ),
     (
         "rig",
