@@ -39,7 +39,7 @@ MIRROR_MARGIN = 0.002
 SEED_ITER = MAX_ITER
 #: The pair seeds (Ψ with two benders negated) run while the result after the sign seeds
 #: is above this fraction of the threshold (0.25 × 0.04 = 0.01; docs/erik-algorithm.md,
-#: "Pair seeds": at 0.125 they cost ≈ 3 × as much for 0.00003 of mean combined on C).
+#: "Pair seeds": what they buy and cost).
 PAIR_FRACTION = 0.25
 
 
