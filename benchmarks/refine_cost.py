@@ -9,8 +9,9 @@ numba thread, per-sample minimum of ``--runs`` runs:
 * **stages**: each stage of ``erik._erik_pipeline.erik_solve`` without ``previous``,
   timed separately by a compiled replica that calls the kernel's own functions in the
   kernel's order (``erik._erik_rescue.refine_and_rescue``): the pipeline (Algorithm 3),
-  the refinement of its best, the sign seeds (above ``MIRROR_FRACTION`` × threshold),
-  the half-turn seeds, the clamped posture and the zero pose (above the rescue's
+  the refinement of its best, the sign seeds (above ``MIRROR_FRACTION`` × threshold)
+  with the pair seeds after them (above ``PAIR_FRACTION`` × threshold; one stage, its
+  share the sign seeds'), the half-turn seeds, the clamped posture and the zero pose (above the rescue's
   level). For each:
   median and mean [µs] over all pairs, the share of pairs it ran on, and the mean
   combined error after it. The replica's final errors are compared with
@@ -44,7 +45,7 @@ from erik._erik_ccd import ccd_attempt
 from erik._erik_pipeline import erik_pipeline
 from erik._erik_refine import _derivatives, _ns_trial, _plan, branch, residual
 from erik._erik_refine_eval import error_flat, fk_flat, predict
-from erik._erik_rescue import MIRROR_FRACTION, _refine_keep, _sign_rescue, half_turn
+from erik._erik_rescue import MIRROR_FRACTION, PAIR_FRACTION, _pair_rescue, _refine_keep, _sign_rescue, half_turn
 from erik._jit import njit, set_num_threads
 from erik.inputs import unit_rows
 from erik.joint_model import safe_angle
@@ -53,7 +54,7 @@ from erik.rotations import qfrom_array, qrot
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from call_path import samples  # noqa: E402  (benchmarks/call_path.py, beside this file)
 
-STAGES = ("pipeline", "refinement", "sign seeds", "half-turn seeds", "clamped posture", "zero pose")
+STAGES = ("pipeline", "refinement", "sign + pair seeds", "half-turn seeds", "clamped posture", "zero pose")
 
 
 @njit
@@ -79,6 +80,8 @@ def staged(chain, lut, prm, P, T, sec, err, ran, angles):  # type: ignore[no-unt
         if s.state[0] > MIRROR_FRACTION * prm.threshold:
             ran[i, 2] = 1.0
             _sign_rescue(chain, prm, tau, s, False)
+        if s.state[0] > PAIR_FRACTION * prm.threshold:
+            _pair_rescue(chain, prm, tau, s, False)
         t3 = now()
         err[i, 2] = s.state[0]
         tdir = qrot(tau, aim_of(chain))
@@ -183,7 +186,7 @@ def counts(preset: str, pairs: int, total: int, seed: int) -> None:
         setattr(mod, name, counted)
 
     wrap(_erik_refine, "nullspace_refine", "descents of a refinement")
-    wrap(_erik_rescue, "nullspace_refine", "descents of a sign seed")
+    wrap(_erik_rescue, "nullspace_refine", "descents of a sign or pair seed")
     wrap(_erik_refine, "_derivatives", "descent iterations")
     wrap(_erik_refine, "_ns_trial", "descent trials")
     wrap(_erik_refine, "certify", "certification passes")

@@ -136,8 +136,8 @@ def _sign_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_pre
 @njit
 def pair_seed(chain: Chain, s: Scratch, k1: int, k2: int) -> bool:
     """Θ = Ψ clamped into the limits with benders k1 and k2 negated (``mirror_seed`` for
-    k1, then θ_k2 = −ψ_k2 into its range). Returns False (Θ unset) when either negated
-    angle clamps back to the posture's."""
+    k1, then θ_k2 = −ψ_k2 into its range). Returns False (no seed; Θ may have been
+    overwritten) when either negated angle clamps back to the posture's."""
     if not mirror_seed(chain, s, k1):
         return False
     m = min(max(-s.posture[k2], chain.lim[k2, 0]), chain.lim[k2, 1])

@@ -1,4 +1,4 @@
-"""The rescue's sign seeds (issue 12 item 1), judged with maths written apart from erik.
+"""The rescue's sign and pair seeds (issue 12 item 1), judged with maths written apart from erik.
 
 The samples below are uniform preset samples (benchmarks/oracle_gap.py's kind: a root and
 an end-point twister at 0, uniform unit quaternions) and one random rig
@@ -63,8 +63,9 @@ CASES = [
         [-0.519722, 0.357675, -0.715915, 0.299038],
         [-0.51286, -0.775824, -0.475599, 0.651006, 0.356361, -1.269638],
     ),
-    # F samples 11, 13, 42 of benchmarks/oracle_gap.py --seed 9: beyond 0.005 with the sign
-    # seeds alone (0.0165, 0.0182, 0.0191), within it with the pair seeds
+    # F samples 11, 13, 42 of benchmarks/oracle_gap.py --seed 9: with the sign seeds but no
+    # pair seeds ERIK scored 0.0165, 0.0182, 0.0191 against the oracle's 0.0045, 0.0036,
+    # 0.0079; with the pair seeds (Ψ with two benders negated) it is within 0.005
     (
         "F",
         [0.0, -0.558505, 1.256677, -1.109831, -1.341934, 0.0],
@@ -207,7 +208,7 @@ def test_the_sign_seeds_find_what_the_oracle_found(case: int) -> None:
 
 
 def test_solve_pairs_equals_solve_on_the_rescued_samples() -> None:
-    for name in ("D", "G"):
+    for name in ("D", "F", "G"):
         sk = erik.preset(name)
         rows = [c for c in CASES if c[0] == name]
         P = np.array([c[1] for c in rows])
@@ -271,3 +272,23 @@ def test_no_classic_solver_beats_erik_on_the_zero_pose_samples(case: int) -> Non
     for classic in ("dls400_nopost", "dls400", "ccd", "pinv"):
         other = np.clip(np.array(erik.registry.get(classic, sk).solve(tau, psi).angles), sk.lower, sk.upper)
         assert mine <= _combined(sk, other, tau, psi) + 1e-3, classic
+
+
+def test_a_pair_seed_is_the_posture_with_two_benders_negated() -> None:
+    """``pair_seed`` (erik/_erik_rescue.py): Θ = Ψ clamped with benders k1 and k2 negated,
+    every other joint Ψ's own; no seed when a negated angle clamps back."""
+    from erik._erik_base import make_scratch
+    from erik._erik_rescue import pair_seed
+
+    sk = erik.preset("F")  # benders 1–4, twisters 0 and 5, limits ±π/2
+    solver = erik.Solver(sk)
+    s = make_scratch(sk.n_joints)
+    psi = np.array([0.3, -0.4, 0.5, -2.0, 0.0, 0.2])  # joint 3 beyond its limit
+    s.posture[:] = psi
+    assert pair_seed(solver._chain, s, 1, 2)
+    lim = sk.upper[3]  # π/2 as the preset stores it
+    assert np.allclose(s.th, [0.3, 0.4, -0.5, -lim, 0.0, 0.2], atol=1e-12, rtol=0)
+    assert pair_seed(solver._chain, s, 2, 3)  # −ψ_3 = 2.0 clamps to +π/2, not back to −π/2
+    assert s.th[2] == -0.5 and abs(s.th[3] - lim) < 1e-12 and s.th[1] == -0.4
+    assert not pair_seed(solver._chain, s, 1, 4)  # ψ_4 = 0: negating it changes nothing
+    assert not pair_seed(solver._chain, s, 4, 1)
