@@ -237,13 +237,13 @@ def main() -> None:
         f"preset {args.preset}, {len(P)} uniform pairs, one numba thread, kernel time per stage "
         f"(per-sample minimum of {args.runs} runs), load average {os.getloadavg()[0]:.2f}"
     )
-    print(f"{'stage':16s} {'median µs':>10s} {'mean µs':>9s} {'ran on':>7s} {'mean combined after':>20s}")
+    print(f"{'stage':17s} {'median µs':>10s} {'mean µs':>9s} {'ran on':>7s} {'mean combined after':>20s}")
     for j, name in enumerate(STAGES):
         x = sec[:, j] * 1e6
         share = 100 * ran[:, j].mean()
-        print(f"{name:16s} {np.median(x):10.2f} {x.mean():9.2f} {share:6.1f}% {err[:, j].mean():20.6f}")
+        print(f"{name:17s} {np.median(x):10.2f} {x.mean():9.2f} {share:6.1f}% {err[:, j].mean():20.6f}")
     tot = sec.sum(axis=1) * 1e6
-    print(f"{'whole solve':16s} {np.median(tot):10.2f} {tot.mean():9.2f}")
+    print(f"{'whole solve':17s} {np.median(tot):10.2f} {tot.mean():9.2f}")
     off = int(np.sum(np.abs(err[:, -1] - full.error) > 1e-9))
     print(
         f"replica vs Solver.solve_pairs: mean combined {err[:, -1].mean():.8f} vs {full.error.mean():.8f}; "
