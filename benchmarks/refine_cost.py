@@ -11,8 +11,8 @@ numba thread, per-sample minimum of ``--runs`` runs:
   kernel's order (``erik._erik_rescue.refine_and_rescue``): the pipeline (Algorithm 3),
   the refinement of its best, the sign seeds (above ``MIRROR_FRACTION`` × threshold)
   with the pair seeds after them (above ``PAIR_FRACTION`` × threshold; one stage, its
-  share the sign seeds'), the half-turn seeds, the clamped posture and the zero pose (above the rescue's
-  level). For each:
+  share the sign seeds'), the half-turn seeds, the clamped posture, the zero pose and the branch seeds (above
+  the rescue's level). For each:
   median and mean [µs] over all pairs, the share of pairs it ran on, and the mean
   combined error after it. The replica's final errors are compared with
   ``Solver.solve_pairs``' (the same algorithm: equal means; compiled apart, its last bits
@@ -45,7 +45,15 @@ from erik._erik_ccd import ccd_attempt
 from erik._erik_pipeline import erik_pipeline
 from erik._erik_refine import _derivatives, _ns_trial, _plan, branch, residual
 from erik._erik_refine_eval import error_flat, fk_flat, predict
-from erik._erik_rescue import MIRROR_FRACTION, PAIR_FRACTION, _pair_rescue, _refine_keep, _sign_rescue, half_turn
+from erik._erik_rescue import (
+    MIRROR_FRACTION,
+    PAIR_FRACTION,
+    _branch_rescue,
+    _pair_rescue,
+    _refine_keep,
+    _sign_rescue,
+    half_turn,
+)
 from erik._jit import njit, set_num_threads
 from erik.inputs import unit_rows
 from erik.joint_model import safe_angle
@@ -54,7 +62,15 @@ from erik.rotations import qfrom_array, qrot
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from call_path import samples  # noqa: E402  (benchmarks/call_path.py, beside this file)
 
-STAGES = ("pipeline", "refinement", "sign + pair seeds", "half-turn seeds", "clamped posture", "zero pose")
+STAGES = (
+    "pipeline",
+    "refinement",
+    "sign + pair seeds",
+    "half-turn seeds",
+    "clamped posture",
+    "zero pose",
+    "branch seeds",
+)
 
 
 @njit
@@ -113,12 +129,17 @@ def staged(chain, lut, prm, P, T, sec, err, ran, angles):  # type: ignore[no-unt
             _refine_keep(chain, prm, tau, s, False)
         t6 = now()
         err[i, 5] = s.state[0]
+        if s.state[0] > prm.rescue_level:
+            ran[i, 6] = 1.0
+            _branch_rescue(chain, prm, tau, s, False)
+        t7 = now()
+        err[i, 6] = s.state[0]
         err[i, 0] = err[i, 1]  # the pipeline's own error is not the refined one; see below
         ran[i, 0] = ran[i, 1] = 1.0
         for k in range(n):
             angles[i, k] = min(max(s.best[k], chain.lim[k, 0]), chain.lim[k, 1])
         sec[i, 0], sec[i, 1], sec[i, 2], sec[i, 3], sec[i, 4] = t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4
-        sec[i, 5] = t6 - t5
+        sec[i, 5], sec[i, 6] = t6 - t5, t7 - t6
 
 
 @njit
@@ -186,7 +207,7 @@ def counts(preset: str, pairs: int, total: int, seed: int) -> None:
         setattr(mod, name, counted)
 
     wrap(_erik_refine, "nullspace_refine", "descents of a refinement")
-    wrap(_erik_rescue, "nullspace_refine", "descents of a sign or pair seed")
+    wrap(_erik_rescue, "nullspace_refine", "descents of a sign, pair or branch seed")
     wrap(_erik_refine, "_derivatives", "descent iterations")
     wrap(_erik_refine, "_ns_trial", "descent trials")
     wrap(_erik_refine, "certify", "certification passes")

@@ -31,8 +31,10 @@ With ``Hyperparameters.posture_refinement`` the best solution is then refined
   when above the rescue's level (``rescue_fraction`` × threshold), the half-turn
   alternative of each twister of the best solution (with PropagateRollUp's flips where the chain allows
   them, Algorithm 10), then the posture clamped into the limits, each followed by the
-  CCD attempt of the NonConvCCDTrick and refined, then the zero pose clamped, refined;
-  the best solution seen kept, no seed after one within the rescue's level.
+  CCD attempt of the NonConvCCDTrick and refined, then the zero pose clamped, refined,
+  then the branch seeds (Ψ moved by 8 orientation-only Gauss–Newton steps toward τ and
+  toward τ·QAA(aim, π), each descended, the lower refined); the best solution seen
+  kept, no seed after one within the rescue's level.
 
 Working memory (no allocation per call): the pipeline's forward-phase and posture frames
 of ``Scratch``, free once the pipeline has ended: ``pQ[:, :3]`` the world axes a_k,

@@ -9,8 +9,10 @@ within ``MIRROR_MARGIN`` of the best so far, refined in full. When still above
 compared and refined the same way. When still above the rescue's level, more seeds: the
 half-turn alternative of each twister of the best solution (with PropagateRollUp's flips
 where the chain allows them, Algorithm 10), then the posture clamped into the limits;
-each after the CCD attempt of the NonConvCCDTrick; last the zero pose clamped
-(docs/erik-algorithm.md, "Posture refinement and rescue").
+each after the CCD attempt of the NonConvCCDTrick; then the zero pose clamped; last the
+branch seeds, Ψ moved by a few damped least-squares steps of the orientation alone toward
+τ and toward its SymmetricEndpoint twin (docs/erik-algorithm.md, "Posture refinement and
+rescue", "Branch seeds").
 ``refine_previous`` is the continuity rule's seed (docs/erik-algorithm.md, "Continuity").
 Data layout and bundles: ``erik._erik_base``.
 """
@@ -21,12 +23,12 @@ import math
 
 from ._erik_base import Chain, Scratch, aim_of, push_candidate, score_keep, solution_error
 from ._erik_ccd import ccd_attempt
-from ._erik_refine import MAX_ITER, SAME_BASIN, nullspace_refine, refine
+from ._erik_refine import MAX_ITER, SAME_BASIN, _derivatives, _plan, nullspace_refine, refine, residual
 from ._erik_refine_eval import fk_flat
 from ._jit import njit
 from .hyperparameters import KernelParams
 from .joint_model import nearest_turn, safe_angle
-from .rotations import Quat, qrot
+from .rotations import Quat, qaa, qdot, qfrom_array, qmul, qrot
 
 #: The sign seeds run while the refined error is above this fraction of the threshold
 #: (0.125 × 0.04 = 0.005: below it no seed can gain more than 0.005, issue 12's yardstick).
@@ -172,6 +174,61 @@ def _pair_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_pre
         _refine_keep(chain, prm, tau, s, has_prev)
 
 
+#: The branch seeds: Gauss–Newton steps on the orientation residual alone from Ψ, and
+#: the bound [rad] on each step's norm (docs/erik-algorithm.md, "Branch seeds": 4 steps
+#: miss the seed-9 rig that led to them, 8 and 16 find it).
+BRANCH_ITER = 8
+BRANCH_STEP = 0.5
+
+
+@njit
+def branch_seed(chain: Chain, prm: KernelParams, s: Scratch, qt: Quat) -> None:
+    """Θ = Ψ clamped into the limits, then ``BRANCH_ITER`` steps −J⁺r of the orientation
+    residual toward ``qt`` alone (as ``nullspace_refine``'s, no posture term, no line
+    search, each bounded to ``BRANCH_STEP`` and clamped into the limits): the way a
+    classic DLS solver goes from the posture (docs/erik-algorithm.md). Frames current."""
+    n = s.th.shape[0]
+    for k in range(n):
+        s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+    for _ in range(BRANCH_ITER):
+        om = qfrom_array(s.Om, n - 1)
+        if qdot(qt, om) < 0.0:
+            qt = (-qt[0], -qt[1], -qt[2], -qt[3])
+        e = residual(qt, om)
+        _derivatives(chain, prm, s, e)
+        _plan(chain.lim, s.th, s.fT, s.fQ, (e[1], e[2], e[3]), 0.0)
+        size = 0.0
+        for k in range(n):
+            size += s.fQ[k, 0] * s.fQ[k, 0]
+        if size < 1e-24:
+            break
+        f = min(1.0, BRANCH_STEP / math.sqrt(size))
+        for k in range(n):
+            s.th[k] = min(max(s.th[k] + f * s.fQ[k, 0], chain.lim[k, 0]), chain.lim[k, 1])
+        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+
+
+@njit
+def _branch_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
+    """The branch seeds: ``branch_seed`` toward τ and (SymmetricEndpoint) toward
+    τ·QAA(aim, π), each descended by ``nullspace_refine`` (``SEED_ITER``); the lowest,
+    when below the best plus ``MIRROR_MARGIN``, refined in full and kept if better (as
+    ``_sign_rescue``; working memory ``s.pth``)."""
+    low = math.inf
+    flip = qmul(tau, qaa(aim_of(chain), math.pi))
+    for c in range(2 if prm.symmetric else 1):
+        branch_seed(chain, prm, s, tau if c == 0 else flip)
+        e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
+        if e < low:
+            low = e
+            s.pth[:] = s.th[:]
+    if low < s.state[0] + MIRROR_MARGIN:
+        s.th[:] = s.pth[:]
+        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+        _refine_keep(chain, prm, tau, s, has_prev)
+
+
 @njit
 def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> float:
     """The continuity rule's seed: the previous solution clamped into the limits,
@@ -256,3 +313,7 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
         s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], 0.0, False)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     _refine_keep(chain, prm, tau, s, has_prev)
+    if s.state[0] <= prm.rescue_level:
+        return
+    # last, the branch seeds: Ψ moved by a few DLS steps toward each branch of τ
+    _branch_rescue(chain, prm, tau, s, has_prev)

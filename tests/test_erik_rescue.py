@@ -237,10 +237,11 @@ def test_a_mirrored_bender_costs_no_posture_error_on_the_presets(name: str) -> N
             assert _posture(sk, th, psi) < 1e-12
 
 
-#: Samples of benchmarks/oracle_gap.py (seed 8: B sample 58, random rig 72) on which a
-#: classic solver (``dls400_nopost``) beat ERIK by more than 0.01 before the zero-pose seed
-#: (docs/erik-algorithm.md, "Posture refinement and rescue"): posture Ψ, target τ, and for
-#: the rig its axes, segments and limits [rad].
+#: Samples of benchmarks/oracle_gap.py on which a classic solver beat ERIK by more than
+#: 0.01 (docs/erik-algorithm.md, "Posture refinement and rescue"): seed 8's B sample 58
+#: and random rig 72 (``dls400_nopost``) before the zero-pose seed, seed 9's random rig 73
+#: (``dls100``–``dls400``) before the branch seeds; posture Ψ, target τ, and for a rig
+#: its axes, segments and limits [rad].
 CLASSIC_CASES = [
     ("B", [0.0, 0.624009452, -2.176656015, 0.0], [0.800882062, -0.526503529, 0.234633653, 0.16226215], None),
     (
@@ -253,11 +254,40 @@ CLASSIC_CASES = [
             [(-2.101828546, 2.101828546), (-2.64242996, 2.64242996), (0.037465302, 0.044051675)],
         ),
     ),
+    # seed 9, rig 73: two twisters about one axis (j0, j1, j1's range a full turn shifted
+    # below −π), j3 a bender with a zero segment; dls400 scored 0.2144, ERIK 0.2880
+    (
+        "rig",
+        [0.172382849, -4.805849636, -0.717029311, 2.584204259, 0.125184287],
+        [0.028182844, 0.595499902, -0.696248679, -0.399779153],
+        (
+            [
+                (0.0, -1.0, 0.0),
+                (0.0, -1.0, 0.0),
+                (0.863123517, -0.489744919, 0.123157253),
+                (-1.0, 0.0, 0.0),
+                (0.0, 1.0, 0.0),
+            ],
+            [
+                (0.0, 1.014935162, 0.0),
+                (0.0, 0.0, 0.0),
+                (0.0, 1.200061875, 0.0),
+                (0.0, 0.0, 0.0),
+                (0.0, 1.173486803, 0.0),
+            ],
+            [
+                (-1.39752283, 1.39752283),
+                (-8.807181926, -2.523996619),
+                (-0.996617014, 0.996617014),
+                (-math.pi, math.pi),
+                (-0.107602582, 0.155521608),
+            ],
+        ),
+    ),
 ]
 
 
-@pytest.mark.parametrize("case", range(len(CLASSIC_CASES)))
-def test_no_classic_solver_beats_erik_on_the_zero_pose_samples(case: int) -> None:
+def _classic_case(case: int) -> tuple[erik.Skeleton, np.ndarray, np.ndarray]:
     name, psi, tau, rig = CLASSIC_CASES[case]
     if rig is None:
         sk = erik.preset(name)
@@ -265,13 +295,41 @@ def test_no_classic_solver_beats_erik_on_the_zero_pose_samples(case: int) -> Non
         sk = erik.Skeleton(
             tuple(erik.Joint(f"j{i}", a, s, lo, hi) for i, (a, s, (lo, hi)) in enumerate(zip(*rig, strict=True)))
         )
-    psi, tau = np.array(psi), np.array(tau) / np.linalg.norm(tau)
+    return sk, np.array(psi), np.array(tau) / np.linalg.norm(tau)
+
+
+@pytest.mark.parametrize("case", range(len(CLASSIC_CASES)))
+def test_no_classic_solver_beats_erik_on_the_rescued_samples(case: int) -> None:
+    sk, psi, tau = _classic_case(case)
     got = np.array(erik.Solver(sk).solve(tau, psi).angles)
     assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
     mine = _combined(sk, got, tau, psi)
     for classic in ("dls400_nopost", "dls400", "ccd", "pinv"):
         other = np.clip(np.array(erik.registry.get(classic, sk).solve(tau, psi).angles), sk.lower, sk.upper)
         assert mine <= _combined(sk, other, tau, psi) + 1e-3, classic
+
+
+def test_a_branch_seed_moves_the_posture_toward_its_target() -> None:
+    """``branch_seed`` (erik/_erik_rescue.py): from Ψ clamped into the limits, a few
+    orientation-only steps toward the quaternion given — on the seed-9 rig, toward τ and
+    toward τ rolled by π about the aim; judged with this file's own FK."""
+    from erik._erik_base import make_scratch
+    from erik._erik_rescue import branch_seed
+
+    sk, psi, tau = _classic_case(2)
+    solver = erik.Solver(sk)
+    s = make_scratch(sk.n_joints)
+    s.posture[:] = psi
+    start = np.clip(psi, sk.lower, sk.upper)
+    aim = _directions(sk)[-1]
+    flip = _qmul(tau, np.r_[0.0, aim])  # τ·QAA(aim, π)
+    for goal in (tau, flip):
+        branch_seed(solver._chain, solver._prm, s, tuple(goal))
+        th = np.array(s.th)
+        assert np.all(th >= sk.lower) and np.all(th <= sk.upper)
+        before = min(np.linalg.norm(goal - _fk(sk, start)[0]), np.linalg.norm(goal + _fk(sk, start)[0]))
+        after = min(np.linalg.norm(goal - _fk(sk, th)[0]), np.linalg.norm(goal + _fk(sk, th)[0]))
+        assert after < 0.8 * before, (before, after)
 
 
 def test_a_pair_seed_is_the_posture_with_two_benders_negated() -> None:
