@@ -11,9 +11,9 @@ numba thread, per-sample minimum of ``--runs`` runs:
   kernel's order (``erik._erik_rescue.refine_and_rescue``): the pipeline (Algorithm 3),
   the refinement of its best, the sign seeds (above ``MIRROR_FRACTION`` × threshold)
   with the pair seeds after them (above ``PAIR_FRACTION`` × threshold; one stage, its
-  share the sign seeds'), the half-turn seeds, the clamped posture, the zero pose and the branch seeds (above
-  the rescue's level). For each:
-  median and mean [µs] over all pairs, the share of pairs it ran on, and the mean
+  share the sign seeds'), the half-turn seeds, the clamped posture, the zero pose and
+  the branch seeds (above the rescue's level). For each: median and mean [µs] over all
+  pairs, the share of pairs it ran on, and the mean
   combined error after it. The replica's final errors are compared with
   ``Solver.solve_pairs``' (the same algorithm: equal means; compiled apart, its last bits
   may differ, and a few descents then end on another solution, mostly of equal error);
@@ -46,6 +46,7 @@ from erik._erik_pipeline import erik_pipeline
 from erik._erik_refine import _derivatives, _ns_trial, _plan, branch, residual
 from erik._erik_refine_eval import error_flat, fk_flat, predict
 from erik._erik_rescue import (
+    HALF_TURN_SHARE,
     MIRROR_FRACTION,
     PAIR_FRACTION,
     _branch_rescue,
@@ -102,7 +103,7 @@ def staged(chain, lut, prm, P, T, sec, err, ran, angles):  # type: ignore[no-unt
         err[i, 2] = s.state[0]
         tdir = qrot(tau, aim_of(chain))
         for k in range(n):
-            if s.state[0] <= prm.rescue_level:
+            if s.state[0] <= HALF_TURN_SHARE * prm.rescue_level:
                 break
             if chain.jf[k, 0] == 1:
                 ran[i, 3] = 1.0

@@ -28,10 +28,11 @@ With ``Hyperparameters.posture_refinement`` the best solution is then refined
   ``MIRROR_FRACTION`` × threshold, the sign seeds (for every bender, Ψ and the best
   solution with it negated, each descended, the lowest refined in full); above
   ``PAIR_FRACTION`` × threshold the pair seeds (Ψ with two benders negated, likewise);
-  when above the rescue's level (``rescue_fraction`` × threshold), the half-turn
-  alternative of each twister of the best solution (with PropagateRollUp's flips where the chain allows
-  them, Algorithm 10), then the posture clamped into the limits, each followed by the
-  CCD attempt of the NonConvCCDTrick and refined, then the zero pose clamped, refined,
+  when above half the rescue's level (``rescue_fraction`` × threshold), the half-turn
+  alternative of each twister of the best solution (with PropagateRollUp's flips where
+  the chain allows them, Algorithm 10), then, above the level itself, the posture
+  clamped into the limits, each followed by the CCD attempt of the NonConvCCDTrick and
+  refined, then the zero pose clamped, refined,
   then the branch seeds (Ψ moved by 8 orientation-only Gauss–Newton steps toward τ and
   toward τ·QAA(aim, π), each descended, the lower refined); the best solution seen
   kept, no seed after one within the rescue's level.

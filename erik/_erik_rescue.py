@@ -6,10 +6,11 @@ bender negated (θ_k = −ψ_k into its range) and the refined best solution wit
 negated, for every bender; each is descended (``nullspace_refine``), and the lowest, when
 within ``MIRROR_MARGIN`` of the best so far, refined in full. When still above
 ``PAIR_FRACTION`` × threshold, the pair seeds: Ψ with two benders negated, for every two,
-compared and refined the same way. When still above the rescue's level, more seeds: the
-half-turn alternative of each twister of the best solution (with PropagateRollUp's flips
-where the chain allows them, Algorithm 10), then the posture clamped into the limits;
-each after the CCD attempt of the NonConvCCDTrick; then the zero pose clamped; last the
+compared and refined the same way. When still above ``HALF_TURN_SHARE`` × the rescue's
+level, the half-turn alternative of each twister of the best solution (with
+PropagateRollUp's flips where the chain allows them, Algorithm 10); when still above the
+rescue's level, the posture clamped into the limits, each seed after the CCD attempt of
+the NonConvCCDTrick; then the zero pose clamped; last the
 branch seeds, Ψ moved by a few damped least-squares steps of the orientation alone toward
 τ and toward its SymmetricEndpoint twin (docs/erik-algorithm.md, "Posture refinement and
 rescue", "Branch seeds").
@@ -43,6 +44,10 @@ SEED_ITER = MAX_ITER
 #: is above this fraction of the threshold (0.25 × 0.04 = 0.01; docs/erik-algorithm.md,
 #: "Pair seeds": what they buy and cost).
 PAIR_FRACTION = 0.25
+#: The half-turn seeds run while the result after the pair seeds is above this share of
+#: the rescue's level (0.5 × 0.5 × 0.04 = 0.01 by default), the seeds after them above the
+#: level itself (docs/erik-algorithm.md, "Branch seeds": seed 10's random rigs).
+HALF_TURN_SHARE = 0.5
 
 
 @njit
@@ -283,13 +288,14 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
         _sign_rescue(chain, prm, tau, s, has_prev)
     if s.state[0] > PAIR_FRACTION * prm.threshold:
         _pair_rescue(chain, prm, tau, s, has_prev)
-    if s.state[0] <= prm.rescue_level:
+    ht_level = HALF_TURN_SHARE * prm.rescue_level
+    if s.state[0] <= ht_level:
         return
     tdir = qrot(tau, aim_of(chain))
     # seeds: the half-turn alternative of every twister of the best solution
     for k in range(n):
-        if s.state[0] <= prm.rescue_level:
-            return
+        if s.state[0] <= ht_level:
+            break
         if chain.jf[k, 0] == 1:
             half_turn(chain, s, k)
             fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
@@ -306,7 +312,7 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
     _refine_keep(chain, prm, tau, s, has_prev)
     if s.state[0] <= prm.rescue_level:
         return
-    # last seed: the zero pose clamped into the limits, refined without the CCD attempt
+    # the zero pose clamped into the limits, refined without the CCD attempt
     # (the NonConvCCDTrick's second start, Algorithm 3 line 28, walks away from it; here
     # the descent keeps its basin: docs/erik-algorithm.md)
     for k in range(n):

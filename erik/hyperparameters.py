@@ -50,14 +50,16 @@ class Hyperparameters:
             seeds (for every bender, the posture and the refined result with that
             bender negated; the lowest after its descent refined in full); while it is
             above 0.25 × threshold, the pair seeds (the posture with two benders
-            negated, likewise); while it is above ``rescue_fraction × threshold``, the
-            twisters' half-turn alternatives, the clamped posture, the zero pose and
-            the branch seeds (the posture moved by a few orientation-only DLS steps
-            toward the target and toward its SymmetricEndpoint twin).
+            negated, likewise); while it is above half of ``rescue_fraction ×
+            threshold``, the twisters' half-turn alternatives; while above
+            ``rescue_fraction × threshold``, the clamped posture, the zero pose and the
+            branch seeds (the posture moved by a few orientation-only DLS steps toward
+            the target and toward its SymmetricEndpoint twin).
             ``False`` is the refinement alone, ≈ 3 × faster on uniform C pairs
             (kernel mean, docs/erik-algorithm.md).
-        rescue_fraction: the half-turn, clamped-posture, zero-pose and branch seeds run
-            when the refined error is above ``rescue_fraction × threshold``; 0.5 (on uniform C samples mean
+        rescue_fraction: the clamped-posture, zero-pose and branch seeds run when the
+            refined error is above ``rescue_fraction × threshold``, the half-turn seeds
+            above half of it; 0.5 (on uniform C samples mean
             combined 0.01848 at 1.0, 0.01777 at 0.5 before the mirror seed; 1.0 rescues
             only above the threshold). The kernel-time cost of each seed is measured in
             docs/erik-algorithm.md.
