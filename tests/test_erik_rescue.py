@@ -1,4 +1,4 @@
-"""The rescue's sign and pair seeds (issue 12 item 1), judged with maths written apart from erik.
+"""The rescue's seeds (issue 12 item 1), judged with maths written apart from erik.
 
 The samples below are uniform preset samples (benchmarks/oracle_gap.py's kind: a root and
 an end-point twister at 0, uniform unit quaternions) and one random rig
@@ -6,8 +6,10 @@ an end-point twister at 0, uniform unit quaternions) and one random rig
 beyond ±π) on which ERIK's refined result was more than 0.005 above the best point
 benchmarks/oracle.py found — the D and G ones before the mirror seeds, the F and rig ones
 before the sign seeds of every bender, three more F ones before the pair seeds
-(docs/erik-algorithm.md, "Posture refinement and rescue"). The oracle's best point is kept
-as a witness; every error here is computed by this file's own FK (tests/independent_maths.py)
+(docs/erik-algorithm.md, "Posture refinement and rescue"). Further down: the samples on
+which a classic solver beat ERIK by more than 0.01 (before the zero-pose and the branch
+seeds), the seeds themselves, and a rig for the half-turn seeds' band. The oracle's best
+point is kept as a witness; every error here is computed by this file's own FK (tests/independent_maths.py)
 and its own reading of the paper's error (Eq. 19–22, docs/conventions.md §2).
 """
 
@@ -350,3 +352,38 @@ def test_a_pair_seed_is_the_posture_with_two_benders_negated() -> None:
     assert s.th[2] == -0.5 and abs(s.th[3] - lim) < 1e-12 and s.th[1] == -0.4
     assert not pair_seed(solver._chain, s, 1, 4)  # ψ_4 = 0: negating it changes nothing
     assert not pair_seed(solver._chain, s, 4, 1)
+
+
+#: benchmarks/oracle_gap.py's seed 10, random rig 99 (docs/any-rig.md, "Seeds 10 and 11"):
+#: axes, segments, limits [rad], posture Ψ, target τ and the oracle's best point. The
+#: refinement alone ends between 0.01 and 0.02, below the rescue's level; the best point is
+#: a half-turn of the twister j3 away.
+BAND_RIG = (
+    [(0.0, -1.0, 0.0), (0.51346495, 0.390526968, 0.764095827), (-0.342145185, 0.370849336, -0.863369818)]
+    + [(0.0, -1.0, 0.0), (1.0, 0.0, 0.0)],
+    [(0.0, 0.400833268, 0.0), (0.0, 0.864643732, 0.0), (-0.365946316, 0.396647254, -0.923429637)]
+    + [(0.0, 0.877297607, 0.0), (0.0, 1.221480353, 0.0)],
+    [(-2.088472849, 2.088472849), (-1.983703095, -1.974436012), (-1.798788354, 1.207960047)]
+    + [(-2.774941431, 2.774941431), (-0.4829105, 0.081730516)],
+)
+BAND_PSI = [-0.114926982, -1.979168919, -1.457368627, 1.225003504, -0.065758743]
+BAND_TAU = [-0.849880695, 0.292229176, -0.162821967, -0.407177996]
+BAND_WITNESS = [-1.549952895, -1.976903456, -1.236304773, -2.632659543, -0.147632518]
+
+
+def test_the_half_turn_seeds_run_from_half_the_rescue_level() -> None:
+    sk = erik.Skeleton(
+        tuple(erik.Joint(f"j{i}", a, s, lo, hi) for i, (a, s, (lo, hi)) in enumerate(zip(*BAND_RIG, strict=True)))
+    )
+    psi, tau = np.array(BAND_PSI), np.array(BAND_TAU) / np.linalg.norm(BAND_TAU)
+    best = _combined(sk, np.clip(BAND_WITNESS, sk.lower, sk.upper), tau, psi)
+    hp = erik.Hyperparameters()
+    alone = _combined(
+        sk, np.array(erik.Solver(sk, erik.Hyperparameters(rescue=False)).solve(tau, psi).angles), tau, psi
+    )
+    # the refinement alone: above half the rescue's level, below the level itself
+    assert 0.5 * hp.rescue_fraction * hp.threshold < alone < hp.rescue_fraction * hp.threshold
+    assert alone > best + 0.005
+    got = np.array(erik.Solver(sk).solve(tau, psi).angles)
+    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
+    assert _combined(sk, got, tau, psi) <= best + 0.005
