@@ -22,14 +22,14 @@ from __future__ import annotations
 
 import math
 
-from ._erik_base import Chain, Scratch, aim_of, push_candidate, score_keep, solution_error
+from ._erik_base import G_AXIS, Chain, Scratch, aim_of, geo_vec, push_candidate, score_keep, solution_error
 from ._erik_ccd import ccd_attempt
-from ._erik_refine import MAX_ITER, SAME_BASIN, _derivatives, _plan, nullspace_refine, refine, residual
+from ._erik_refine import MAX_ITER, SAME_BASIN, _directions, nullspace_refine, refine, residual
 from ._erik_refine_eval import fk_flat
 from ._jit import njit
 from .hyperparameters import KernelParams
 from .joint_model import nearest_turn, safe_angle
-from .rotations import Quat, qaa, qdot, qfrom_array, qmul, qrot
+from .rotations import Quat, qaa, qfrom_array, qmul, qrot
 
 #: The sign seeds run while the refined error is above this fraction of the threshold
 #: (0.125 × 0.04 = 0.005: below it no seed can gain more than 0.005, issue 12's yardstick).
@@ -187,51 +187,67 @@ BRANCH_STEP = 0.5
 
 
 @njit
-def branch_seed(chain: Chain, prm: KernelParams, s: Scratch, qt: Quat) -> None:
-    """Θ = Ψ clamped into the limits, then ``BRANCH_ITER`` steps −J⁺r of the orientation
-    residual toward ``qt`` alone (as ``nullspace_refine``'s, no posture term, no line
-    search, each bounded to ``BRANCH_STEP`` and clamped into the limits): the way a
-    classic DLS solver goes from the posture (docs/erik-algorithm.md). Frames current."""
+def branch_seed(chain: Chain, s: Scratch, qt: Quat) -> None:
+    """Θ = Ψ clamped into the limits, then ``BRANCH_ITER`` damped least-squares steps of the
+    orientation toward ``qt`` alone, as a classic DLS solver takes them (the IK lecture,
+    "Rotational DOFs"): e the rotation vector of q_t·ω⁻¹ [rad], the columns of J the
+    joints' world axes a_k, dθ = Jᵀ(J Jᵀ + λ² I)⁻¹ e (λ² the descent's ``DAMP``; every
+    joint in J, also one at a limit: freezing it, as the descent's active set does, left
+    the rest ill-conditioned on a seed-11 rig), each step bounded to ``BRANCH_STEP`` and
+    clamped into the limits; no posture term, no line search (docs/erik-algorithm.md,
+    "Branch seeds").
+    Frames current."""
     n = s.th.shape[0]
     for k in range(n):
         s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     for _ in range(BRANCH_ITER):
-        om = qfrom_array(s.Om, n - 1)
-        if qdot(qt, om) < 0.0:
-            qt = (-qt[0], -qt[1], -qt[2], -qt[3])
-        e = residual(qt, om)
-        _derivatives(chain, prm, s, e)
-        _plan(chain.lim, s.th, s.fT, s.fQ, (e[1], e[2], e[3]), 0.0)
+        e = residual(qt, qfrom_array(s.Om, n - 1))  # e_w ≥ 0: the shorter way
+        v = math.sqrt(e[1] * e[1] + e[2] * e[2] + e[3] * e[3])
+        f = 2.0 * math.atan2(v, e[0]) / v if v > 1e-12 else 2.0
+        for k in range(n):
+            a = qrot(qfrom_array(s.Q, k), geo_vec(chain.geo, k, G_AXIS))
+            s.fT[k, 0], s.fT[k, 1], s.fT[k, 2] = -a[0], -a[1], -a[2]  # −J: _plan's sign
+            s.fT[k, 3] = 0.0
+            s.fQ[k, 3] = 1.0  # every joint in J, also one at a limit (clamped below)
+        _directions(s.fT, s.fQ, (f * e[1], f * e[2], f * e[3]))
         size = 0.0
         for k in range(n):
             size += s.fQ[k, 0] * s.fQ[k, 0]
         if size < 1e-24:
             break
-        f = min(1.0, BRANCH_STEP / math.sqrt(size))
+        b = min(1.0, BRANCH_STEP / math.sqrt(size))
         for k in range(n):
-            s.th[k] = min(max(s.th[k] + f * s.fQ[k, 0], chain.lim[k, 0]), chain.lim[k, 1])
+            s.th[k] = min(max(s.th[k] + b * s.fQ[k, 0], chain.lim[k, 0]), chain.lim[k, 1])
         fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
 
 
 @njit
 def _branch_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
     """The branch seeds: ``branch_seed`` toward τ and (SymmetricEndpoint) toward
-    τ·QAA(aim, π), each descended by ``nullspace_refine`` (``SEED_ITER``); the lowest,
-    when below the best plus ``MIRROR_MARGIN``, refined in full and kept if better (as
-    ``_sign_rescue``; working memory ``s.pth``)."""
+    τ·QAA(aim, π), each descended by ``nullspace_refine`` (``SEED_ITER``); the lower is
+    refined in full, whatever its error after the short descent, and kept if better
+    (working memory ``s.pth``). In full means also past ``HOPELESS``: a branch seed can
+    start its descent far above the best and end below it after the certification
+    (docs/erik-algorithm.md, "Branch seeds")."""
     low = math.inf
     flip = qmul(tau, qaa(aim_of(chain), math.pi))
     for c in range(2 if prm.symmetric else 1):
-        branch_seed(chain, prm, s, tau if c == 0 else flip)
+        branch_seed(chain, s, tau if c == 0 else flip)
         e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
         if e < low:
             low = e
             s.pth[:] = s.th[:]
-    if low < s.state[0] + MIRROR_MARGIN:
-        s.th[:] = s.pth[:]
-        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-        _refine_keep(chain, prm, tau, s, has_prev)
+    s.th[:] = s.pth[:]
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+    best = s.state[0]
+    s.state[0] = math.inf  # refine() reads it as the best so far: no HOPELESS stop
+    refine(chain, prm, tau, s)
+    s.state[0] = best
+    score_keep(chain, prm, tau, s)
+    if has_prev:
+        e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
+        push_candidate(s, s.th, e, eo, ep)
 
 
 @njit

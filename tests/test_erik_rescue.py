@@ -242,7 +242,8 @@ def test_a_mirrored_bender_costs_no_posture_error_on_the_presets(name: str) -> N
 #: Samples of benchmarks/oracle_gap.py on which a classic solver beat ERIK by more than
 #: 0.01 (docs/erik-algorithm.md, "Posture refinement and rescue"): seed 8's B sample 58
 #: and random rig 72 (``dls400_nopost``) before the zero-pose seed, seed 9's random rig 73
-#: (``dls100``–``dls400``) before the branch seeds; posture Ψ, target τ, and for a rig
+#: (``dls100``–``dls400``) before the branch seeds, seed 11's random rig 100 (``dls400``)
+#: before the lower branch seed was refined in full; posture Ψ, target τ, and for a rig
 #: its axes, segments and limits [rad].
 CLASSIC_CASES = [
     ("B", [0.0, 0.624009452, -2.176656015, 0.0], [0.800882062, -0.526503529, 0.234633653, 0.16226215], None),
@@ -286,6 +287,20 @@ CLASSIC_CASES = [
             ],
         ),
     ),
+    # seed 11, rig 100: an unreachable target, j2's range beyond π, the last two segments
+    # zero; dls400 0.3503, ERIK 0.3614 until the lower branch seed was refined in full
+    (
+        "rig",
+        [-1.09978578, -2.005097608, 3.268573709, -0.30646206],
+        [-0.348101839, 0.891753322, 0.278540068, -0.077566446],
+        (
+            [(0.0, 0.0, 1.0), (-0.535819206, -0.789797562, -0.298525695)]
+            + [(0.397042592, 0.871615504, 0.287477987), (-0.224356812, -0.692967834, -0.685171221)],
+            [(0.119596712, -0.215292724, -0.053891716), (0.0, 1.495667445, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)],
+            [(-1.35876536, 1.35876536), (-2.902637247, 2.902637247), (0.11022119, 6.393406497)]
+            + [(-0.437311483, 0.437311483)],
+        ),
+    ),
 ]
 
 
@@ -311,10 +326,33 @@ def test_no_classic_solver_beats_erik_on_the_rescued_samples(case: int) -> None:
         assert mine <= _combined(sk, other, tau, psi) + 1e-3, classic
 
 
-def test_a_branch_seed_moves_the_posture_toward_its_target() -> None:
-    """``branch_seed`` (erik/_erik_rescue.py): from Ψ clamped into the limits, a few
-    orientation-only steps toward the quaternion given — on the seed-9 rig, toward τ and
-    toward τ rolled by π about the aim; judged with this file's own FK."""
+def _dls_steps(sk: erik.Skeleton, psi: np.ndarray, goal: np.ndarray, steps: int) -> np.ndarray:
+    """A classic DLS on the orientation alone, written here: e the rotation vector of
+    goal·Ω⁻¹ (the shorter way), J's columns the joints' world axes, dθ = Jᵀ(J Jᵀ + λ²I)⁻¹ e
+    with λ² = 1e-6, each step's norm at most 0.5 rad, clipped into the limits."""
+    th = np.clip(psi, sk.lower, sk.upper)
+    for _ in range(steps):
+        q = np.array([1.0, 0.0, 0.0, 0.0])
+        axes = []
+        for k in range(sk.n_joints):
+            a = np.asarray(sk.axes[k]) / np.linalg.norm(sk.axes[k])
+            axes.append(_rotate(q, a))  # world axis: the frame above joint k
+            q = _qmul(q, np.r_[math.cos(th[k] / 2), math.sin(th[k] / 2) * a])
+        d = _qmul(goal, q * np.array([1, -1, -1, -1]))
+        d = -d if d[0] < 0 else d
+        v = np.linalg.norm(d[1:])
+        e = 2 * math.atan2(v, d[0]) / v * d[1:]
+        J = np.array(axes).T
+        step = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), e)
+        step *= min(1.0, 0.5 / np.linalg.norm(step))
+        th = np.clip(th + step, sk.lower, sk.upper)
+    return th
+
+
+def test_a_branch_seed_is_the_posture_after_eight_dls_steps() -> None:
+    """``branch_seed`` (erik/_erik_rescue.py): Ψ clamped into the limits, then 8 steps of
+    the orientation-only DLS above toward the quaternion given — on the seed-9 rig,
+    toward τ and toward τ rolled by π about the aim."""
     from erik._erik_base import make_scratch
     from erik._erik_rescue import branch_seed
 
@@ -322,16 +360,14 @@ def test_a_branch_seed_moves_the_posture_toward_its_target() -> None:
     solver = erik.Solver(sk)
     s = make_scratch(sk.n_joints)
     s.posture[:] = psi
-    start = np.clip(psi, sk.lower, sk.upper)
     aim = _directions(sk)[-1]
     flip = _qmul(tau, np.r_[0.0, aim])  # τ·QAA(aim, π)
     for goal in (tau, flip):
-        branch_seed(solver._chain, solver._prm, s, tuple(goal))
+        branch_seed(solver._chain, s, tuple(goal))
         th = np.array(s.th)
         assert np.all(th >= sk.lower) and np.all(th <= sk.upper)
-        before = min(np.linalg.norm(goal - _fk(sk, start)[0]), np.linalg.norm(goal + _fk(sk, start)[0]))
-        after = min(np.linalg.norm(goal - _fk(sk, th)[0]), np.linalg.norm(goal + _fk(sk, th)[0]))
-        assert after < 0.8 * before, (before, after)
+        assert np.allclose(th, _dls_steps(sk, psi, goal, 8), atol=1e-7, rtol=0)
+    assert not np.allclose(th, np.clip(psi, sk.lower, sk.upper), atol=0.1)  # it moved
 
 
 def test_a_pair_seed_is_the_posture_with_two_benders_negated() -> None:
