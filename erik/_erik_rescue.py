@@ -179,7 +179,7 @@ def _pair_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_pre
         _refine_keep(chain, prm, tau, s, has_prev)
 
 
-#: The branch seeds: Gauss–Newton steps on the orientation residual alone from Ψ, and
+#: The branch seeds: damped least-squares steps on the orientation alone from Ψ, and
 #: the bound [rad] on each step's norm (docs/erik-algorithm.md, "Branch seeds": 4 steps
 #: miss the seed-9 rig that led to them, 8 and 16 find it).
 BRANCH_ITER = 8
