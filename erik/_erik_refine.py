@@ -32,10 +32,10 @@ With ``Hyperparameters.posture_refinement`` the best solution is then refined
   alternative of each twister of the best solution (with PropagateRollUp's flips where
   the chain allows them, Algorithm 10), then, above the level itself, the posture
   clamped into the limits, each followed by the CCD attempt of the NonConvCCDTrick and
-  refined, then the zero pose clamped, refined,
-  then the branch seeds (Ψ moved by 8 orientation-only damped least-squares steps toward τ and
-  toward τ·QAA(aim, π), each descended, the lower refined in full); the best solution seen
-  kept, no seed after one within the rescue's level.
+  refined, then the zero pose clamped, refined, then the branch seeds (Ψ moved by 8
+  orientation-only damped least-squares steps toward τ and toward τ·QAA(aim, π), each
+  descended, the lower refined in full); the best solution seen kept, no seed after one
+  within its level.
 
 Working memory (no allocation per call): the pipeline's forward-phase and posture frames
 of ``Scratch``, free once the pipeline has ended: ``pQ[:, :3]`` the world axes a_k,

@@ -195,8 +195,7 @@ def branch_seed(chain: Chain, s: Scratch, qt: Quat) -> None:
     joint in J, also one at a limit: freezing it, as the descent's active set does, left
     the rest ill-conditioned on a seed-11 rig), each step bounded to ``BRANCH_STEP`` and
     clamped into the limits; no posture term, no line search (docs/erik-algorithm.md,
-    "Branch seeds").
-    Frames current."""
+    "Branch seeds"). Leaves Θ in ``s.th`` with its frames current."""
     n = s.th.shape[0]
     for k in range(n):
         s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
@@ -207,7 +206,8 @@ def branch_seed(chain: Chain, s: Scratch, qt: Quat) -> None:
         f = 2.0 * math.atan2(v, e[0]) / v if v > 1e-12 else 2.0
         for k in range(n):
             a = qrot(qfrom_array(s.Q, k), geo_vec(chain.geo, k, G_AXIS))
-            s.fT[k, 0], s.fT[k, 1], s.fT[k, 2] = -a[0], -a[1], -a[2]  # −J: _plan's sign
+            # _directions solves with −J (the descent's sign) and a null-space gradient: none
+            s.fT[k, 0], s.fT[k, 1], s.fT[k, 2] = -a[0], -a[1], -a[2]
             s.fT[k, 3] = 0.0
             s.fQ[k, 3] = 1.0  # every joint in J, also one at a limit (clamped below)
         _directions(s.fT, s.fQ, (f * e[1], f * e[2], f * e[3]))
