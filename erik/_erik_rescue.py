@@ -112,6 +112,29 @@ def negated_seed(chain: Chain, s: Scratch, k: int) -> bool:
     return True
 
 
+@njit(inline="always")
+def _descend_seed(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, low: float) -> float:
+    """Descend the seed Θ = ``s.th`` (``nullspace_refine``, ``SEED_ITER`` iterations, no
+    certification); when it ends below ``low``, keep it in ``s.pth``. Returns the lower
+    of the two errors. Inlined: a call taking the bundles costs their reference counting."""
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+    e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
+    if e < low:
+        s.pth[:] = s.th[:]
+        return e
+    return low
+
+
+@njit(inline="always")
+def _refine_lowest(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool, low: float) -> None:
+    """The lowest descended seed (``s.pth``, error ``low``), when below the best so far
+    plus ``MIRROR_MARGIN``, refined in full and kept if better."""
+    if low < s.state[0] + MIRROR_MARGIN:
+        s.th[:] = s.pth[:]
+        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+        _refine_keep(chain, prm, tau, s, has_prev)
+
+
 @njit
 def _sign_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
     """The sign seeds (module docstring): for every bender k, ``mirror_seed`` (Ψ with k
@@ -129,15 +152,8 @@ def _sign_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_pre
             continue
         if not (mirror_seed(chain, s, k) if c < n else negated_seed(chain, s, k)):
             continue
-        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-        e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
-        if e < low:
-            low = e
-            s.pth[:] = s.th[:]
-    if low < s.state[0] + MIRROR_MARGIN:
-        s.th[:] = s.pth[:]
-        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-        _refine_keep(chain, prm, tau, s, has_prev)
+        low = _descend_seed(chain, prm, tau, s, low)
+    _refine_lowest(chain, prm, tau, s, has_prev, low)
 
 
 @njit
@@ -168,15 +184,8 @@ def _pair_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_pre
         for k2 in range(k1 + 1, n):
             if chain.jf[k2, 0] == 1 or not pair_seed(chain, s, k1, k2):
                 continue
-            fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-            e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
-            if e < low:
-                low = e
-                s.pth[:] = s.th[:]
-    if low < s.state[0] + MIRROR_MARGIN:
-        s.th[:] = s.pth[:]
-        fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-        _refine_keep(chain, prm, tau, s, has_prev)
+            low = _descend_seed(chain, prm, tau, s, low)
+    _refine_lowest(chain, prm, tau, s, has_prev, low)
 
 
 #: The branch seeds: damped least-squares steps on the orientation alone from Ψ, and
@@ -234,10 +243,7 @@ def _branch_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_p
     flip = qmul(tau, qaa(aim_of(chain), math.pi))
     for c in range(2 if prm.symmetric else 1):
         branch_seed(chain, s, tau if c == 0 else flip)
-        e = nullspace_refine(chain, prm, tau, s, SEED_ITER)
-        if e < low:
-            low = e
-            s.pth[:] = s.th[:]
+        low = _descend_seed(chain, prm, tau, s, low)
     s.th[:] = s.pth[:]
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     best = s.state[0]

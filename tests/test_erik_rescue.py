@@ -134,11 +134,14 @@ RIG = (
 )
 
 
+def _rig(rig: tuple, name: str = "rig") -> erik.Skeleton:
+    """A skeleton of (axes, segments, limits [rad]), joints j0, j1, …"""
+    joints = (erik.Joint(f"j{i}", a, s, lo, hi) for i, (a, s, (lo, hi)) in enumerate(zip(*rig, strict=True)))
+    return erik.Skeleton(tuple(joints), name=name)
+
+
 def _skeleton(name: str) -> erik.Skeleton:
-    if name != "rig":
-        return erik.preset(name)
-    joints = (erik.Joint(f"j{i}", a, s, lo, hi) for i, (a, s, (lo, hi)) in enumerate(zip(*RIG, strict=True)))
-    return erik.Skeleton(tuple(joints), name="random73")
+    return erik.preset(name) if name != "rig" else _rig(RIG, "random73")
 
 
 def _directions(sk: erik.Skeleton) -> np.ndarray:
@@ -306,12 +309,7 @@ CLASSIC_CASES = [
 
 def _classic_case(case: int) -> tuple[erik.Skeleton, np.ndarray, np.ndarray]:
     name, psi, tau, rig = CLASSIC_CASES[case]
-    if rig is None:
-        sk = erik.preset(name)
-    else:
-        sk = erik.Skeleton(
-            tuple(erik.Joint(f"j{i}", a, s, lo, hi) for i, (a, s, (lo, hi)) in enumerate(zip(*rig, strict=True)))
-        )
+    sk = erik.preset(name) if rig is None else _rig(rig)
     return sk, np.array(psi), np.array(tau) / np.linalg.norm(tau)
 
 
@@ -408,9 +406,7 @@ BAND_WITNESS = [-1.549952895, -1.976903456, -1.236304773, -2.632659543, -0.14763
 
 
 def test_the_half_turn_seeds_run_from_half_the_rescue_level() -> None:
-    sk = erik.Skeleton(
-        tuple(erik.Joint(f"j{i}", a, s, lo, hi) for i, (a, s, (lo, hi)) in enumerate(zip(*BAND_RIG, strict=True)))
-    )
+    sk = _rig(BAND_RIG)
     psi, tau = np.array(BAND_PSI), np.array(BAND_TAU) / np.linalg.norm(BAND_TAU)
     best = _combined(sk, np.clip(BAND_WITNESS, sk.lower, sk.upper), tau, psi)
     hp = erik.Hyperparameters()
