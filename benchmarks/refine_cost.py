@@ -11,8 +11,9 @@ numba thread, per-sample minimum of ``--runs`` runs:
   kernel's order (``erik._erik_rescue.refine_and_rescue``): the pipeline (Algorithm 3),
   the refinement of its best, the sign seeds (above ``MIRROR_FRACTION`` × threshold)
   with the pair seeds after them (above ``PAIR_FRACTION`` × threshold; one stage, its
-  share the sign seeds'), the half-turn seeds, the clamped posture, the zero pose and
-  the branch seeds (above the rescue's level). For each: median and mean [µs] over all
+  share the sign seeds'), the random seeds (above ``RANDOM_FRACTION`` × threshold), the
+  half-turn seeds, the clamped posture, the zero pose and the branch seeds (above the
+  rescue's level), the far seeds (above ``FAR_FRACTION`` × threshold). For each: median and mean [µs] over all
   pairs, the share of pairs it ran on, and the mean
   combined error after it. The replica's final errors are compared with
   ``Solver.solve_pairs``' (the same algorithm: equal means; compiled apart, its last bits
@@ -46,11 +47,16 @@ from erik._erik_pipeline import erik_pipeline
 from erik._erik_refine import _derivatives, _ns_trial, _plan, branch, residual
 from erik._erik_refine_eval import error_flat, fk_flat, predict
 from erik._erik_rescue import (
+    FAR_FRACTION,
+    FAR_SEEDS,
     HALF_TURN_SHARE,
     MIRROR_FRACTION,
     PAIR_FRACTION,
+    RANDOM_FRACTION,
+    RANDOM_SEEDS,
     _branch_rescue,
     _pair_rescue,
+    _random_rescue,
     _refine_keep,
     _sign_rescue,
     half_turn,
@@ -67,10 +73,12 @@ STAGES = (
     "pipeline",
     "refinement",
     "sign + pair seeds",
+    "random seeds",
     "half-turn seeds",
     "clamped posture",
     "zero pose",
     "branch seeds",
+    "far seeds",
 )
 
 
@@ -101,46 +109,56 @@ def staged(chain, lut, prm, P, T, sec, err, ran, angles):  # type: ignore[no-unt
             _pair_rescue(chain, prm, tau, s, False)
         t3 = now()
         err[i, 2] = s.state[0]
+        if s.state[0] > RANDOM_FRACTION * prm.threshold:
+            ran[i, 3] = 1.0
+            _random_rescue(chain, prm, tau, s, False, RANDOM_SEEDS, 0.0)
+        t3r = now()
+        err[i, 3] = s.state[0]
         tdir = qrot(tau, aim_of(chain))
         for k in range(n):
             if s.state[0] <= HALF_TURN_SHARE * prm.rescue_level:
                 break
             if chain.jf[k, 0] == 1:
-                ran[i, 3] = 1.0
+                ran[i, 4] = 1.0
                 half_turn(chain, s, k)
                 fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
                 ccd_attempt(chain, prm, tau, tdir, s)
                 _refine_keep(chain, prm, tau, s, False)
         t4 = now()
-        err[i, 3] = s.state[0]
+        err[i, 4] = s.state[0]
         if s.state[0] > prm.rescue_level:
-            ran[i, 4] = 1.0
+            ran[i, 5] = 1.0
             for k in range(n):
                 s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
             fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
             ccd_attempt(chain, prm, tau, tdir, s)
             _refine_keep(chain, prm, tau, s, False)
         t5 = now()
-        err[i, 4] = s.state[0]
+        err[i, 5] = s.state[0]
         if s.state[0] > prm.rescue_level:
-            ran[i, 5] = 1.0
+            ran[i, 6] = 1.0
             for k in range(n):
                 s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], 0.0, False)
             fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
             _refine_keep(chain, prm, tau, s, False)
         t6 = now()
-        err[i, 5] = s.state[0]
+        err[i, 6] = s.state[0]
         if s.state[0] > prm.rescue_level:
-            ran[i, 6] = 1.0
+            ran[i, 7] = 1.0
             _branch_rescue(chain, prm, tau, s, False)
         t7 = now()
-        err[i, 6] = s.state[0]
+        err[i, 7] = s.state[0]
+        if s.state[0] > prm.rescue_level and s.state[0] > FAR_FRACTION * prm.threshold:
+            ran[i, 8] = 1.0
+            _random_rescue(chain, prm, tau, s, False, FAR_SEEDS, 0.5)
+        t8 = now()
+        err[i, 8] = s.state[0]
         err[i, 0] = err[i, 1]  # the pipeline's own error is not the refined one; see below
         ran[i, 0] = ran[i, 1] = 1.0
         for k in range(n):
             angles[i, k] = min(max(s.best[k], chain.lim[k, 0]), chain.lim[k, 1])
-        sec[i, 0], sec[i, 1], sec[i, 2], sec[i, 3], sec[i, 4] = t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4
-        sec[i, 5], sec[i, 6] = t6 - t5, t7 - t6
+        sec[i, 0], sec[i, 1], sec[i, 2], sec[i, 3], sec[i, 4] = t1 - t0, t2 - t1, t3 - t2, t3r - t3, t4 - t3r
+        sec[i, 5], sec[i, 6], sec[i, 7], sec[i, 8] = t5 - t4, t6 - t5, t7 - t6, t8 - t7
 
 
 @njit

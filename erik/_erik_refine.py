@@ -28,14 +28,16 @@ With ``Hyperparameters.posture_refinement`` the best solution is then refined
   ``MIRROR_FRACTION`` × threshold, the sign seeds (for every bender, Ψ and the best
   solution with it negated, each descended, the lowest refined in full); above
   ``PAIR_FRACTION`` × threshold the pair seeds (Ψ with two benders negated, likewise);
+  above ``RANDOM_FRACTION`` × threshold the random seeds (uniform in the limits, or with
+  Ψ's bend sizes, likewise);
   when above half the rescue's level (``rescue_fraction`` × threshold), the half-turn
   alternative of each twister of the best solution (with PropagateRollUp's flips where
   the chain allows them, Algorithm 10), then, above the level itself, the posture
   clamped into the limits, each followed by the CCD attempt of the NonConvCCDTrick and
   refined, then the zero pose clamped, refined, then the branch seeds (Ψ moved by 8
   orientation-only damped least-squares steps toward τ and toward τ·QAA(aim, π), each
-  descended, the lower refined in full); the best solution seen kept, no seed after one
-  within its level.
+  descended, the lower refined in full), and far above the threshold more uniform random
+  seeds; the best solution seen kept, no seed after one within its level.
 
 Working memory (no allocation per call): the pipeline's forward-phase and posture frames
 of ``Scratch``, free once the pipeline has ended: ``pQ[:, :3]`` the world axes a_k,

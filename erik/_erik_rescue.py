@@ -6,14 +6,18 @@ bender negated (θ_k = −ψ_k into its range) and the refined best solution wit
 negated, for every bender; each is descended (``nullspace_refine``), and the lowest, when
 within ``MIRROR_MARGIN`` of the best so far, refined in full. When still above
 ``PAIR_FRACTION`` × threshold, the pair seeds: Ψ with two benders negated, for every two,
+compared and refined the same way. When still above ``RANDOM_FRACTION`` × threshold, the
+random seeds: ``RANDOM_SEEDS`` postures drawn deterministically from τ and Ψ, every joint
+uniform in its limits, every second seed with Ψ's bend sizes instead (each bender ±ψ_k),
 compared and refined the same way. When still above ``HALF_TURN_SHARE`` × the rescue's
 level, the half-turn alternative of each twister of the best solution (with
 PropagateRollUp's flips where the chain allows them, Algorithm 10); when still above the
 rescue's level, the posture clamped into the limits, each seed after the CCD attempt of
 the NonConvCCDTrick; then the zero pose clamped; last the
 branch seeds, Ψ moved by a few damped least-squares steps of the orientation alone toward
-τ and toward its SymmetricEndpoint twin (docs/erik-algorithm.md, "Posture refinement and
-rescue", "Branch seeds").
+τ and toward its SymmetricEndpoint twin; and when still above ``FAR_FRACTION`` ×
+threshold, ``FAR_SEEDS`` uniform random seeds more (docs/erik-algorithm.md, "Posture
+refinement and rescue", "Branch seeds", "Random seeds").
 ``refine_previous`` is the continuity rule's seed (docs/erik-algorithm.md, "Continuity").
 Data layout and bundles: ``erik._erik_base``.
 """
@@ -44,6 +48,16 @@ SEED_ITER = MAX_ITER
 #: is above this fraction of the threshold (0.25 × 0.04 = 0.01; docs/erik-algorithm.md,
 #: "Pair seeds": what they buy and cost).
 PAIR_FRACTION = 0.25
+#: The random seeds: how many, run while the result after the pair seeds is above this
+#: fraction of the threshold (0.125 × 0.04 = 0.005, as the sign seeds); every second one
+#: keeps Ψ's bend sizes (docs/erik-algorithm.md, "Random seeds": fresh oracle seeds 12–14).
+RANDOM_SEEDS = 8
+RANDOM_FRACTION = 0.125
+#: The far seeds: uniform random seeds after every other, while the result is still above
+#: this multiple of the threshold (2.5 × 0.04 = 0.1: a target out of reach, where the
+#: basins are many and a classic solver can land in a lower one).
+FAR_SEEDS = 8
+FAR_FRACTION = 2.5
 #: The half-turn seeds run while the result after the pair seeds is above this share of
 #: the rescue's level (0.5 × 0.5 × 0.04 = 0.01 by default), the seeds after them above the
 #: level itself (docs/erik-algorithm.md, "Branch seeds": seed 10's random rigs).
@@ -257,6 +271,50 @@ def _branch_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_p
 
 
 @njit
+def _unit(a: float, b: float) -> float:
+    """A deterministic number in [0, 1) from two floats (a sine hash: the same inputs give
+    the same seeds in ``solve``, ``solve_batch`` and ``solve_pairs``)."""
+    h = math.sin(a * 12.9898 + b * 78.233) * 43758.5453
+    return h - math.floor(h)
+
+
+@njit
+def random_seed(chain: Chain, s: Scratch, base: float, i: int, keep_bends: bool) -> None:
+    """Θ = seed i of the random seeds: every joint uniform in its limits, drawn from
+    ``_unit(base + 1.618 i, 0.731 k + 0.1 i)``; with ``keep_bends`` every bender instead
+    takes Ψ's angle clamped into its range, negated (then clamped) when that draw is ≥ ½ —
+    on a chain whose segments follow its twisters' axes that seed costs no posture error
+    (as the sign seeds) and its twisters are random."""
+    for k in range(s.th.shape[0]):
+        lo = chain.lim[k, 0]
+        hi = chain.lim[k, 1]
+        u = _unit(base + 1.618 * i, 0.731 * k + 0.1 * i)
+        if keep_bends and chain.jf[k, 0] == 0:
+            a = safe_angle(lo, hi, s.posture[k], False)
+            s.th[k] = a if u < 0.5 else min(max(-a, lo), hi)
+        else:
+            s.th[k] = lo + (hi - lo) * u
+
+
+@njit
+def _random_rescue(
+    chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool, count: int, salt: float
+) -> None:
+    """``count`` random seeds (``random_seed``; with ``salt`` 0 every second one keeps Ψ's
+    bend sizes, with any other salt all are uniform), drawn from τ, Ψ and ``prm.seed``;
+    each descended by ``nullspace_refine`` (``SEED_ITER``), the lowest, when below the best
+    plus ``MIRROR_MARGIN``, refined in full and kept if better (as ``_sign_rescue``)."""
+    base = tau[0] * 3.1 + tau[1] * 5.3 + tau[2] * 7.7 + tau[3] * 11.9 + prm.seed + salt
+    for k in range(s.th.shape[0]):
+        base += 0.37 * (k + 1) * s.posture[k]
+    low = math.inf
+    for i in range(count):
+        random_seed(chain, s, base, i, salt == 0.0 and i % 2 == 1)
+        low = _descend_seed(chain, prm, tau, s, low)
+    _refine_lowest(chain, prm, tau, s, has_prev, low)
+
+
+@njit
 def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> float:
     """The continuity rule's seed: the previous solution clamped into the limits,
     refined, kept if it is the best so far and as the first candidate (docs/erik-algorithm.md,
@@ -310,6 +368,8 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
         _sign_rescue(chain, prm, tau, s, has_prev)
     if s.state[0] > PAIR_FRACTION * prm.threshold:
         _pair_rescue(chain, prm, tau, s, has_prev)
+    if s.state[0] > RANDOM_FRACTION * prm.threshold:
+        _random_rescue(chain, prm, tau, s, has_prev, RANDOM_SEEDS, 0.0)
     ht_level = HALF_TURN_SHARE * prm.rescue_level
     if s.state[0] <= ht_level:
         return
@@ -343,5 +403,8 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
     _refine_keep(chain, prm, tau, s, has_prev)
     if s.state[0] <= prm.rescue_level:
         return
-    # last, the branch seeds: Ψ moved by a few DLS steps toward each branch of τ
+    # the branch seeds: Ψ moved by a few DLS steps toward each branch of τ
     _branch_rescue(chain, prm, tau, s, has_prev)
+    # last, far above the threshold (a target out of reach), more uniform random seeds
+    if s.state[0] > FAR_FRACTION * prm.threshold:
+        _random_rescue(chain, prm, tau, s, has_prev, FAR_SEEDS, 0.5)

@@ -50,12 +50,15 @@ class Hyperparameters:
             seeds (for every bender, the posture and the refined result with that
             bender negated; the lowest after its descent refined in full); while it is
             above 0.25 × threshold, the pair seeds (the posture with two benders
-            negated, likewise); while it is above half of ``rescue_fraction ×
+            negated, likewise); while it is above 0.125 × threshold, 8 random seeds
+            drawn from the target and the posture (half of them keep the posture's bend
+            sizes); while it is above half of ``rescue_fraction ×
             threshold``, the twisters' half-turn alternatives; while above
             ``rescue_fraction × threshold``, the clamped posture, the zero pose and the
             branch seeds (the posture moved by a few orientation-only DLS steps toward
-            the target and toward its SymmetricEndpoint twin).
-            ``False`` is the refinement alone, ≈ 3 × faster on uniform C pairs
+            the target and toward its SymmetricEndpoint twin); while above 2.5 ×
+            threshold (a target out of reach), 8 uniform random seeds more.
+            ``False`` is the refinement alone, ≈ 4–5 × faster on uniform C pairs
             (kernel mean, docs/erik-algorithm.md).
         rescue_fraction: the clamped-posture, zero-pose and branch seeds run when the
             refined error is above ``rescue_fraction × threshold``, the half-turn seeds

@@ -304,6 +304,18 @@ CLASSIC_CASES = [
             + [(-0.437311483, 0.437311483)],
         ),
     ),
+    # seed 12, rig 105: an unreachable target on 3 joints (a zero end segment, ranges not
+    # containing 0); fabrik 0.4675, ERIK 0.4909 until the far seeds (oracle 0.4589)
+    (
+        "rig",
+        [-1.764406136, 0.966346325, 0.801715114],
+        [-0.580700164, 0.224513797, -0.577516682, -0.528067569],
+        (
+            [(0.0, 0.0, -1.0), (0.122296652, -1.3322e-05, -0.992493591), (-0.359201368, -0.586618064, 0.725846833)],
+            [(0.451252272, -0.65213669, 0.279926667), (0.0, 1.152957672, 0.0), (0.0, 0.0, 0.0)],
+            [(-2.022031763, 2.022031763), (0.158961574, 3.048706569), (0.128958037, 1.118574906)],
+        ),
+    ),
 ]
 
 
@@ -319,7 +331,7 @@ def test_no_classic_solver_beats_erik_on_the_rescued_samples(case: int) -> None:
     got = np.array(erik.Solver(sk).solve(tau, psi).angles)
     assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
     mine = _combined(sk, got, tau, psi)
-    for classic in ("dls400_nopost", "dls400", "ccd", "pinv"):
+    for classic in ("dls400_nopost", "dls400", "ccd", "pinv", "fabrik"):
         other = np.clip(np.array(erik.registry.get(classic, sk).solve(tau, psi).angles), sk.lower, sk.upper)
         assert mine <= _combined(sk, other, tau, psi) + 1e-3, classic
 
@@ -419,3 +431,108 @@ def test_the_half_turn_seeds_run_from_half_the_rescue_level() -> None:
     got = np.array(erik.Solver(sk).solve(tau, psi).angles)
     assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
     assert _combined(sk, got, tau, psi) <= best + 0.005
+
+
+#: Samples of fresh oracle seeds on which ERIK ended more than 0.005 above the oracle's best
+#: point until the random seeds (docs/erik-algorithm.md, "Random seeds"): four uniform F
+#: samples of seed 14 and two random rigs (seed 12 rig 119, seed 13 rig 62). Per case:
+#: the preset's name or a rig (axes, segments, limits [rad]), posture Ψ, target τ, the
+#: oracle's best point [rad] (a witness: its error is computed here).
+RANDOM_CASES = [
+    (
+        "F",
+        [0.0, -0.317754676, -0.817173176, -1.001138438, -1.351986842, 0.0],
+        [0.885204474, -0.354766976, 0.275254526, 0.121607473],
+        [0.897714976, -0.116720932, 0.817173186, -1.001138441, -1.351986842, -1.212259346],
+    ),
+    (
+        "F",
+        [0.0, 0.561826853, 0.647846135, 1.004002758, -0.745838755, 0.0],
+        [0.449274087, 0.150142169, 0.750236455, 0.461254143],
+        [0.59368597, 0.43472997, -0.648027488, 1.003486702, 0.745850577, 0.955621858],
+    ),
+    (
+        "F",
+        [0.0, 0.921998766, -1.206889036, -0.547394132, 1.456717088, 0.0],
+        [0.079563385, -0.028131554, -0.977550578, -0.193062555],
+        [0.070472938, 0.654834216, 1.206888979, -0.547394139, -1.456717118, -0.464214219],
+    ),
+    (
+        "F",
+        [0.0, 1.328554349, -1.522601773, 0.363847985, 1.081531143, 0.0],
+        [0.374178394, 0.597282997, -0.708894738, -0.026679622],
+        [-0.835542191, -1.366415038, 1.522592186, 0.428017643, 1.081531093, 1.569802023],
+    ),
+    # seed 12, rig 119: three parallel axes (j1–j3), a zero end segment; ERIK 0.0842, best 0.0115
+    (
+        (
+            [(-0.602141319, 0.684012192, -0.411768325), (0.0, 0.0, -1.0), (0.0, 0.0, -1.0)]
+            + [(0.0, 0.0, -1.0), (0.0, 1.0, 0.0)],
+            [(0.0, 0.832159456, 0.0), (-0.159523653, -0.871925863, -0.465348818), (0.0, 0.819245298, 0.0)]
+            + [(-0.149376519, 0.139607707, -0.105310987), (0.0, 0.0, 0.0)],
+            [(-1.983723074, 1.198313553), (-2.507723601, 2.507723601), (-math.pi, math.pi)]
+            + [(-0.305159787, 0.305159787), (-1.481479713, 0.584042746)],
+        ),
+        [-1.975021506, 2.131187976, -0.348428717, -0.067345449, 0.574848693],
+        [-0.337507537, -0.823792663, -0.140084435, -0.433394348],
+        [1.18076543, 2.14193725, 0.96243401, -0.067343402, -1.289915754],
+    ),
+    # seed 13, rig 62: an unreachable target, asymmetric limits; ERIK 0.1345, best 0.0845
+    (
+        (
+            [(0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (-0.810524444, 0.432243142, -0.395241688), (0.0, 0.0, 1.0)],
+            [(0.0, 1.311366775, 0.0), (-0.685878646, 0.301488189, 0.638697214)]
+            + [(0.0, 1.449318316, 0.0), (1.084063592, -0.1049861, -0.137252826)],
+            [(-2.367164865, 2.367164865), (-2.414113452, 0.225919484), (-1.098540124, 1.756014936)]
+            + [(-0.943124081, 0.943124081)],
+        ),
+        [1.890080206, -0.544408619, 1.113783159, 0.223161381],
+        [0.522049525, -0.602642374, 0.415899707, 0.437394441],
+        [-0.109988563, -2.243790061, -0.686389293, 0.943124081],
+    ),
+]
+
+
+@pytest.mark.parametrize("case", range(len(RANDOM_CASES)))
+def test_the_random_seeds_find_what_the_oracle_found(case: int) -> None:
+    rig, psi, tau, witness = RANDOM_CASES[case]
+    sk = erik.preset(rig) if isinstance(rig, str) else _rig(rig)
+    psi, tau = np.array(psi), np.array(tau) / np.linalg.norm(tau)
+    best = _combined(sk, np.clip(witness, sk.lower, sk.upper), tau, psi)
+    alone = np.array(erik.Solver(sk, erik.Hyperparameters(rescue=False)).solve(tau, psi).angles)
+    assert _combined(sk, alone, tau, psi) > best + 0.005  # the refinement alone: another basin
+    got = np.array(erik.Solver(sk).solve(tau, psi).angles)
+    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
+    assert _combined(sk, got, tau, psi) <= best + 0.005
+
+
+def test_random_seeds_are_drawn_inside_the_limits_and_half_keep_the_bends() -> None:
+    """``random_seed`` (erik/_erik_rescue.py): every joint inside its limits; with
+    ``keep_bends`` each bender is ±ψ_k clamped and the twisters are drawn; the same
+    draws for the same inputs; other inputs, other draws."""
+    from erik._erik_base import make_scratch
+    from erik._erik_rescue import random_seed
+
+    sk = erik.preset("F")  # twisters 0 and 5, benders 1–4, limits ±π/2
+    chain = erik.Solver(sk)._chain
+    s = make_scratch(sk.n_joints)
+    psi = np.array([0.3, -0.4, 0.5, -2.0, 0.0, 0.2])  # ψ_3 beyond its limit
+    s.posture[:] = psi
+    bends = np.clip(psi, sk.lower, sk.upper)[1:5]
+    draws = []
+    for i in range(16):
+        for keep in (False, True):
+            random_seed(chain, s, 0.25, i, keep)
+            th = np.array(s.th)
+            assert np.all(th >= sk.lower) and np.all(th <= sk.upper)
+            if keep:
+                assert np.allclose(np.abs(th[1:5]), np.abs(bends), atol=1e-12, rtol=0)
+            draws.append(th)
+            random_seed(chain, s, 0.25, i, keep)
+            assert np.array_equal(np.array(s.th), th)
+    uniform = np.array(draws[0::2])
+    assert len({tuple(np.round(r, 9)) for r in uniform}) == 16
+    # uniform draws spread over each range (16 draws: each joint's span beyond half its range)
+    assert np.all(uniform.max(axis=0) - uniform.min(axis=0) > 0.5 * (sk.upper - sk.lower))
+    signs = np.sign(np.array(draws[1::2])[:, 1:5])
+    assert np.any(signs != signs[0])  # the benders' signs vary from seed to seed
