@@ -58,7 +58,7 @@ class Hyperparameters:
             branch seeds (the posture moved by a few orientation-only DLS steps toward
             the target and toward its SymmetricEndpoint twin); while above 2.5 ×
             threshold (a target out of reach), 8 uniform random seeds more.
-            ``False`` is the refinement alone, ≈ 4–5 × faster on uniform C pairs
+            ``False`` is the refinement alone, ≈ 5 × faster on uniform C pairs
             (kernel mean, docs/erik-algorithm.md).
         rescue_fraction: the clamped-posture, zero-pose and branch seeds run when the
             refined error is above ``rescue_fraction × threshold``, the half-turn seeds
