@@ -48,12 +48,10 @@ from erik._erik_refine import _derivatives, _ns_trial, _plan, branch, residual
 from erik._erik_refine_eval import error_flat, fk_flat, predict
 from erik._erik_rescue import (
     FAR_FRACTION,
-    FAR_SEEDS,
     HALF_TURN_SHARE,
     MIRROR_FRACTION,
     PAIR_FRACTION,
     RANDOM_FRACTION,
-    RANDOM_SEEDS,
     _branch_rescue,
     _pair_rescue,
     _random_rescue,
@@ -111,7 +109,7 @@ def staged(chain, lut, prm, P, T, sec, err, ran, angles):  # type: ignore[no-unt
         err[i, 2] = s.state[0]
         if s.state[0] > RANDOM_FRACTION * prm.threshold:
             ran[i, 3] = 1.0
-            _random_rescue(chain, prm, tau, s, False, RANDOM_SEEDS, 0.0)
+            _random_rescue(chain, prm, tau, s, False, False)
         t3r = now()
         err[i, 3] = s.state[0]
         tdir = qrot(tau, aim_of(chain))
@@ -150,7 +148,7 @@ def staged(chain, lut, prm, P, T, sec, err, ran, angles):  # type: ignore[no-unt
         err[i, 7] = s.state[0]
         if s.state[0] > prm.rescue_level and s.state[0] > FAR_FRACTION * prm.threshold:
             ran[i, 8] = 1.0
-            _random_rescue(chain, prm, tau, s, False, FAR_SEEDS, 0.5)
+            _random_rescue(chain, prm, tau, s, False, True)
         t8 = now()
         err[i, 8] = s.state[0]
         err[i, 0] = err[i, 1]  # the pipeline's own error is not the refined one; see below

@@ -25,8 +25,8 @@ With ``Hyperparameters.posture_refinement`` the best solution is then refined
 * ``certify``: a coordinate pattern search ending at ±``STEP_MIN`` on every joint, so
   that no such step lowers the error (issue 12's certification).
 * ``refine_and_rescue`` (``erik._erik_rescue``): when the refined result is still above
-  ``MIRROR_FRACTION`` × threshold, the sign seeds (for every bender, Ψ and the best
-  solution with it negated, each descended, the lowest refined in full); above
+  ``MIRROR_FRACTION`` × threshold, the sign seeds (for every bender, Ψ with it
+  negated, each descended, the lowest refined in full); above
   ``PAIR_FRACTION`` × threshold the pair seeds (Ψ with two benders negated, likewise);
   above ``RANDOM_FRACTION`` × threshold the random seeds (uniform in the limits, or with
   Ψ's bend sizes, likewise);

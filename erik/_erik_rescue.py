@@ -2,9 +2,9 @@
 
 ``refine_and_rescue`` refines the pipeline's best solution (``erik._erik_refine``); when
 it is still above ``MIRROR_FRACTION`` × threshold, the sign seeds: the posture Ψ with one
-bender negated (θ_k = −ψ_k into its range) and the refined best solution with one bender
-negated, for every bender; each is descended (``nullspace_refine``), and the lowest, when
-within ``MIRROR_MARGIN`` of the best so far, refined in full. When still above
+bender negated (θ_k = −ψ_k into its range), for every bender; each is descended
+(``nullspace_refine``), and the lowest, when within ``MIRROR_MARGIN`` of the best so far,
+refined in full. When still above
 ``PAIR_FRACTION`` × threshold, the pair seeds: Ψ with two benders negated, for every two,
 compared and refined the same way. When still above ``RANDOM_FRACTION`` × threshold, the
 random seeds: ``RANDOM_SEEDS`` postures drawn deterministically from τ and Ψ, every joint
@@ -111,21 +111,6 @@ def mirror_seed(chain: Chain, s: Scratch, k: int) -> bool:
     return True
 
 
-@njit
-def negated_seed(chain: Chain, s: Scratch, k: int) -> bool:
-    """Θ = the best solution so far (``s.best``) with bender k negated: θ_k = −best_k
-    clamped into its range, as ``mirror_seed`` does with Ψ. Returns False (Θ unset) when
-    the negated angle comes back to best_k (best_k = 0, or clamped back)."""
-    src = s.best
-    m = min(max(-src[k], chain.lim[k, 0]), chain.lim[k, 1])
-    if abs(m - src[k]) < 1e-9:
-        return False
-    for j in range(s.th.shape[0]):
-        s.th[j] = src[j]
-    s.th[k] = m
-    return True
-
-
 @njit(inline="always")
 def _descend_seed(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, low: float) -> float:
     """Descend the seed Θ = ``s.th`` (``nullspace_refine``, ``SEED_ITER`` iterations, no
@@ -152,19 +137,15 @@ def _refine_lowest(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_p
 @njit
 def _sign_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
     """The sign seeds (module docstring): for every bender k, ``mirror_seed`` (Ψ with k
-    negated) and ``negated_seed`` (the best so far with k negated), each descended by
-    ``nullspace_refine`` from where it stands (``SEED_ITER`` iterations, no
-    certification); the lowest, when below the best plus ``MIRROR_MARGIN``, is refined in
-    full (descent and certification) and kept if better. ``s.best`` does not change
-    until then (a descent leaves it alone). Working memory: ``s.pth``, the lowest
-    descended seed (free once the pipeline has ended)."""
+    negated), descended by ``nullspace_refine`` from where it stands (``SEED_ITER``
+    iterations, no certification); the lowest, when below the best plus
+    ``MIRROR_MARGIN``, is refined in full (descent and certification) and kept if better.
+    ``s.best`` does not change until then (a descent leaves it alone). Working memory:
+    ``s.pth``, the lowest descended seed (free once the pipeline has ended)."""
     n = s.th.shape[0]
     low = math.inf
-    for c in range(2 * n):
-        k = c % n
-        if chain.jf[k, 0] == 1:
-            continue
-        if not (mirror_seed(chain, s, k) if c < n else negated_seed(chain, s, k)):
+    for k in range(n):
+        if chain.jf[k, 0] == 1 or not mirror_seed(chain, s, k):
             continue
         low = _descend_seed(chain, prm, tau, s, low)
     _refine_lowest(chain, prm, tau, s, has_prev, low)
@@ -297,19 +278,19 @@ def random_seed(chain: Chain, s: Scratch, base: float, i: int, keep_bends: bool)
 
 
 @njit
-def _random_rescue(
-    chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool, count: int, salt: float
-) -> None:
-    """``count`` random seeds (``random_seed``; with ``salt`` 0 every second one keeps Ψ's
-    bend sizes, with any other salt all are uniform), drawn from τ, Ψ and ``prm.seed``;
-    each descended by ``nullspace_refine`` (``SEED_ITER``), the lowest, when below the best
-    plus ``MIRROR_MARGIN``, refined in full and kept if better (as ``_sign_rescue``)."""
-    base = tau[0] * 3.1 + tau[1] * 5.3 + tau[2] * 7.7 + tau[3] * 11.9 + prm.seed + salt
+def _random_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool, far: bool) -> None:
+    """The random seeds (``RANDOM_SEEDS``, every second one keeping Ψ's bend sizes) or,
+    with ``far``, the far seeds (``FAR_SEEDS``, all uniform, other draws): ``random_seed``
+    drawn from τ, Ψ and ``prm.seed``; each descended by ``nullspace_refine``
+    (``SEED_ITER``), the lowest, when below the best plus ``MIRROR_MARGIN``, refined in
+    full and kept if better (as ``_sign_rescue``)."""
+    count = FAR_SEEDS if far else RANDOM_SEEDS
+    base = tau[0] * 3.1 + tau[1] * 5.3 + tau[2] * 7.7 + tau[3] * 11.9 + prm.seed + (0.5 if far else 0.0)
     for k in range(s.th.shape[0]):
         base += 0.37 * (k + 1) * s.posture[k]
     low = math.inf
     for i in range(count):
-        random_seed(chain, s, base, i, salt == 0.0 and i % 2 == 1)
+        random_seed(chain, s, base, i, not far and i % 2 == 1)
         low = _descend_seed(chain, prm, tau, s, low)
     _refine_lowest(chain, prm, tau, s, has_prev, low)
 
@@ -369,7 +350,7 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
     if s.state[0] > PAIR_FRACTION * prm.threshold:
         _pair_rescue(chain, prm, tau, s, has_prev)
     if s.state[0] > RANDOM_FRACTION * prm.threshold:
-        _random_rescue(chain, prm, tau, s, has_prev, RANDOM_SEEDS, 0.0)
+        _random_rescue(chain, prm, tau, s, has_prev, False)
     ht_level = HALF_TURN_SHARE * prm.rescue_level
     if s.state[0] <= ht_level:
         return
@@ -407,4 +388,4 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
     _branch_rescue(chain, prm, tau, s, has_prev)
     # last, far above the threshold (a target out of reach), more uniform random seeds
     if s.state[0] > FAR_FRACTION * prm.threshold:
-        _random_rescue(chain, prm, tau, s, has_prev, FAR_SEEDS, 0.5)
+        _random_rescue(chain, prm, tau, s, has_prev, True)

@@ -47,8 +47,8 @@ class Hyperparameters:
         rescue: Beyond the paper, only with ``posture_refinement``: more seeds, each
             refined, the best kept (docs/erik-algorithm.md, "Posture refinement and
             rescue"): while the refined result is above 0.125 × threshold, the sign
-            seeds (for every bender, the posture and the refined result with that
-            bender negated; the lowest after its descent refined in full); while it is
+            seeds (for every bender, the posture with that bender negated; the
+            lowest after its descent refined in full); while it is
             above 0.25 × threshold, the pair seeds (the posture with two benders
             negated, likewise); while it is above 0.125 × threshold, 8 random seeds
             drawn from the target and the posture (half of them keep the posture's bend
