@@ -17,7 +17,7 @@ the NonConvCCDTrick; then the zero pose clamped; last the
 branch seeds, Ψ moved by a few damped least-squares steps of the orientation alone toward
 τ and toward its SymmetricEndpoint twin; and when still above ``FAR_FRACTION`` ×
 threshold, ``FAR_SEEDS`` uniform random seeds more (docs/erik-algorithm.md, "Posture
-refinement and rescue", "Branch seeds", "Random seeds").
+refinement and rescue", "Branch seeds", "Random seeds and far seeds").
 ``refine_previous`` is the continuity rule's seed (docs/erik-algorithm.md, "Continuity").
 Data layout and bundles: ``erik._erik_base``.
 """
@@ -50,7 +50,7 @@ SEED_ITER = MAX_ITER
 PAIR_FRACTION = 0.25
 #: The random seeds: how many, run while the result after the pair seeds is above this
 #: fraction of the threshold (0.125 × 0.04 = 0.005, as the sign seeds); every second one
-#: keeps Ψ's bend sizes (docs/erik-algorithm.md, "Random seeds": fresh oracle seeds 12–14).
+#: keeps Ψ's bend sizes (docs/erik-algorithm.md, "Random seeds and far seeds").
 RANDOM_SEEDS = 8
 RANDOM_FRACTION = 0.125
 #: The far seeds: uniform random seeds after every other, while the result is still above
