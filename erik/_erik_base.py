@@ -169,6 +169,14 @@ def make_scratch(n: int) -> Scratch:
 
 
 @njit
+def hash01(seed: float, a: float, b: float, c: float, d: float) -> float:
+    """Deterministic pseudo-random number in [0, 1) from the seed and four floats (a sine
+    hash: no state, so the same inputs give the same number in every entry point)."""
+    h = math.sin(seed * 12.9898 + a * 78.233 + b * 37.719 + c * 11.131 + d * 93.989) * 43758.5453
+    return h - math.floor(h)
+
+
+@njit
 def aim_of(chain: Chain) -> Vec3:
     """The end-point's aim axis as a tuple."""
     return (chain.aim[0], chain.aim[1], chain.aim[2])

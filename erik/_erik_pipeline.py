@@ -29,6 +29,7 @@ from ._erik_base import (
     aim_of,
     fk_all,
     geo_vec,
+    hash01,
     literal_orientation,
     posture_frames,
     score_keep,
@@ -45,13 +46,6 @@ from ._types import FloatArray
 from .hyperparameters import KernelParams
 from .joint_model import safe_angle
 from .rotations import Quat, Vec3, qaa, qfrom_array, qmul, qnormalize, qrot
-
-
-@njit
-def _hash01(seed: float, a: float, b: float, c: float, d: float) -> float:
-    """Deterministic pseudo-random number in [0, 1) from the seed and four floats."""
-    h = math.sin(seed * 12.9898 + a * 78.233 + b * 37.719 + c * 11.131 + d * 93.989) * 43758.5453
-    return h - math.floor(h)
 
 
 @njit
@@ -107,7 +101,7 @@ def _main_loop(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, tau: Quat,
             if prm.offset_trick and not tried_offset:
                 # NonConvOffsetTrick (Algorithm 3, lines 20–22), seeded magnitude
                 tried_offset = True
-                u = _hash01(prm.seed, tau[0], tau[1], tau[2], tau[3] + s.ppos[1, 0])
+                u = hash01(prm.seed, tau[0], tau[1], tau[2], tau[3] + s.ppos[1, 0])
                 aux_tau = offset_trick(chain, s.th, s.Q, aux_tau, prm.delta * (0.5 + u))
                 tdir = qrot(aux_tau, aim)
                 hist0 = 1e9

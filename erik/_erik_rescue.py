@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from ._erik_base import G_AXIS, Chain, Scratch, aim_of, geo_vec, push_candidate, score_keep, solution_error
+from ._erik_base import G_AXIS, Chain, Scratch, aim_of, geo_vec, hash01, push_candidate, score_keep, solution_error
 from ._erik_ccd import ccd_attempt
 from ._erik_refine import MAX_ITER, SAME_BASIN, _directions, nullspace_refine, refine, residual
 from ._erik_refine_eval import fk_flat
@@ -252,24 +252,16 @@ def _branch_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_p
 
 
 @njit
-def _unit(a: float, b: float) -> float:
-    """A deterministic number in [0, 1) from two floats (a sine hash: the same inputs give
-    the same seeds in ``solve``, ``solve_batch`` and ``solve_pairs``)."""
-    h = math.sin(a * 12.9898 + b * 78.233) * 43758.5453
-    return h - math.floor(h)
-
-
-@njit
 def random_seed(chain: Chain, s: Scratch, base: float, i: int, keep_bends: bool) -> None:
     """Θ = seed i of the random seeds: every joint uniform in its limits, drawn from
-    ``_unit(base + 1.618 i, 0.731 k + 0.1 i)``; with ``keep_bends`` every bender instead
+    ``hash01(base + 1.618 i, 0.731 k + 0.1 i, 0, 0, 0)``; with ``keep_bends`` every bender instead
     takes Ψ's angle clamped into its range, negated (then clamped) when that draw is ≥ ½ —
     on a chain whose segments follow its twisters' axes that seed costs no posture error
     (as the sign seeds) and its twisters are random."""
     for k in range(s.th.shape[0]):
         lo = chain.lim[k, 0]
         hi = chain.lim[k, 1]
-        u = _unit(base + 1.618 * i, 0.731 * k + 0.1 * i)
+        u = hash01(base + 1.618 * i, 0.731 * k + 0.1 * i, 0.0, 0.0, 0.0)
         if keep_bends and chain.jf[k, 0] == 0:
             a = safe_angle(lo, hi, s.posture[k], False)
             s.th[k] = a if u < 0.5 else min(max(-a, lo), hi)
