@@ -49,10 +49,10 @@ SEED_ITER = MAX_ITER
 #: "Pair seeds": what they buy and cost).
 PAIR_FRACTION = 0.25
 #: The random seeds: how many, run while the result after the pair seeds is above this
-#: fraction of the threshold (0.125 × 0.04 = 0.005, as the sign seeds); every second one
+#: fraction of the threshold (the sign seeds' level, 0.005 by default); every second one
 #: keeps Ψ's bend sizes (docs/erik-algorithm.md, "Random seeds and far seeds").
 RANDOM_SEEDS = 8
-RANDOM_FRACTION = 0.125
+RANDOM_FRACTION = MIRROR_FRACTION
 #: The far seeds: uniform random seeds after every other, while the result is still above
 #: this multiple of the threshold (2.5 × 0.04 = 0.1: a target out of reach, where the
 #: basins are many and a classic solver can land in a lower one).

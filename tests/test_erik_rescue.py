@@ -193,20 +193,25 @@ def _combined(sk: erik.Skeleton, th: np.ndarray, tau: np.ndarray, psi: np.ndarra
     return W_O * _orientation(sk, th, tau) + W_P * _posture(sk, th, psi)
 
 
+def _finds_the_witness(sk: erik.Skeleton, psi: list, tau: list, witness: list) -> tuple[np.ndarray, np.ndarray]:
+    """Asserts that the refinement alone ends more than 0.005 above the oracle's witness
+    (another basin) and the default, inside every limit, within 0.005 of it; returns Ψ
+    and the unit τ as arrays."""
+    psi_a, tau_a = np.array(psi), np.array(tau) / np.linalg.norm(tau)
+    best = _combined(sk, np.clip(witness, sk.lower, sk.upper), tau_a, psi_a)
+    alone = np.array(erik.Solver(sk, erik.Hyperparameters(rescue=False)).solve(tau_a, psi_a).angles)
+    assert _combined(sk, alone, tau_a, psi_a) > best + 0.005
+    got = np.array(erik.Solver(sk).solve(tau_a, psi_a).angles)
+    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
+    assert _combined(sk, got, tau_a, psi_a) <= best + 0.005
+    return psi_a, tau_a
+
+
 @pytest.mark.parametrize("case", range(len(CASES)))
 def test_the_sign_seeds_find_what_the_oracle_found(case: int) -> None:
     name, psi, tau, witness = CASES[case]
     sk = _skeleton(name)
-    psi, tau = np.array(psi), np.array(tau) / np.linalg.norm(tau)
-    witness = np.clip(witness, sk.lower, sk.upper)
-    best = _combined(sk, witness, tau, psi)
-    # without the rescue (the refinement alone) ERIK stays in another basin: > 0.005 above
-    alone = np.array(erik.Solver(sk, erik.Hyperparameters(rescue=False)).solve(tau, psi).angles)
-    assert _combined(sk, alone, tau, psi) > best + 0.005
-    # with it (the default) within 0.005 of the witness, inside every limit
-    got = np.array(erik.Solver(sk).solve(tau, psi).angles)
-    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
-    assert _combined(sk, got, tau, psi) <= best + 0.005
+    psi, tau = _finds_the_witness(sk, psi, tau, witness)
     # and it reports that error exactly
     res = erik.Solver(sk).solve(tau, psi)
     assert abs(res.error - _combined(sk, np.array(res.angles), tau, psi)) < 1e-12
@@ -496,14 +501,7 @@ RANDOM_CASES = [
 @pytest.mark.parametrize("case", range(len(RANDOM_CASES)))
 def test_the_random_seeds_find_what_the_oracle_found(case: int) -> None:
     rig, psi, tau, witness = RANDOM_CASES[case]
-    sk = erik.preset(rig) if isinstance(rig, str) else _rig(rig)
-    psi, tau = np.array(psi), np.array(tau) / np.linalg.norm(tau)
-    best = _combined(sk, np.clip(witness, sk.lower, sk.upper), tau, psi)
-    alone = np.array(erik.Solver(sk, erik.Hyperparameters(rescue=False)).solve(tau, psi).angles)
-    assert _combined(sk, alone, tau, psi) > best + 0.005  # the refinement alone: another basin
-    got = np.array(erik.Solver(sk).solve(tau, psi).angles)
-    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
-    assert _combined(sk, got, tau, psi) <= best + 0.005
+    _finds_the_witness(erik.preset(rig) if isinstance(rig, str) else _rig(rig), psi, tau, witness)
 
 
 def test_random_seeds_are_drawn_inside_the_limits_and_half_keep_the_bends() -> None:
