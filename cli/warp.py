@@ -31,6 +31,18 @@ from ._options import (
 _HP = Hyperparameters()
 
 
+#: The largest --fps: the CSV output's time_s column has 6 decimals, so results 1/MAX_FPS
+#: apart stay distinct (at 3e6 two rows would both read 0.000000 and erik stream refuses).
+MAX_FPS = 10_000.0
+
+
+def _finite_fps(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    """click's FloatRange lets NaN through (every comparison with it is false)."""
+    if value != value:
+        raise click.BadParameter("must be a finite number > 0, got nan")
+    return value
+
+
 def _header(plan: WarpPlan) -> str:
     return (
         f"warp: {plan.library.name} ({plan.skeleton}, {plan.n_joints} joints): "
@@ -84,10 +96,14 @@ def _summary(s: WarpSummary) -> str:
 )
 @click.option(
     "--fps",
-    type=click.FloatRange(min=0.0, min_open=True),
+    type=click.FloatRange(min=0.0, min_open=True, max=MAX_FPS),
     default=DEFAULT_FPS,
     show_default=True,
-    help="timeCodesPerSecond of the USD output (how fast a viewer flips through the results).",
+    callback=_finite_fps,
+    help=(
+        "timeCodesPerSecond of the USD output (how fast a viewer flips through the results), "
+        f"at most {MAX_FPS:g} (the CSV's time_s has microseconds)."
+    ),
 )
 @quiet_option()
 def warp(

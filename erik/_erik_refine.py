@@ -18,7 +18,8 @@ With ``Hyperparameters.posture_refinement`` the best solution is then refined
   with the joints between them, ∂d/∂θ_k = −½ a_k·(u × s)); the step
   dθ = −J⁺ r − η (I − J⁺J) g with J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ (a 3 × 3 Cholesky solve),
   the columns of joints at a limit whose step points outward removed (active set);
-  backtracking on the combined error itself, every trial clamped into the limits. It
+  backtracking on the combined error itself, every trial clamped into the limits (a
+  full-turn range wrapped instead: ``erik.joint_model.step_into``). It
   stops when an iteration gains less than ``TOL``, or after its ``iterations``
   (``MAX_ITER`` for a refinement); a Θ already
   stationary (projected gradient and residual ≈ 0) costs one evaluation of J and g.
@@ -62,6 +63,7 @@ from ._erik_refine_eval import error_flat, fk_flat, predict
 from ._jit import njit
 from ._types import FloatArray
 from .hyperparameters import KernelParams
+from .joint_model import full_turn, step_into
 from .rotations import Quat, qaa, qconj, qdist, qdot, qfrom_array, qmul, qrot
 
 #: With a previous solution: the pipeline's best within this [rad, every joint] of the
@@ -218,6 +220,8 @@ def _plan(
             if F[k, 3] == 0.0:
                 continue
             d = F[k, 0] + eta * F[k, 2]
+            if full_turn(lim[k, 0], lim[k, 1]):
+                continue  # no limit to stop at (step_into wraps)
             if (d < 0.0 and th[k] <= lim[k, 0] + AT_LIMIT) or (d > 0.0 and th[k] >= lim[k, 1] - AT_LIMIT):
                 F[k, 3] = 0.0
                 changed = True
@@ -232,7 +236,7 @@ def _ns_trial(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, beta: floa
     n = s.th.shape[0]
     for k in range(n):
         v = s.fQ[k, 1] + beta * (s.fQ[k, 0] + eta * s.fQ[k, 2])
-        s.th[k] = min(max(v, chain.lim[k, 0]), chain.lim[k, 1])
+        s.th[k] = step_into(chain.lim[k, 0], chain.lim[k, 1], v)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     return error_flat(chain, prm, tau, s)
 
@@ -318,7 +322,7 @@ def certify(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
             # first; the first that lowers the error is kept (written out here: a helper
             # taking the bundles costs their reference counting per call)
             for c in range(2):
-                a = min(max(old + (h if c == 0 else -h), lim[k, 0]), lim[k, 1])
+                a = step_into(lim[k, 0], lim[k, 1], old + (h if c == 0 else -h))
                 if a == old or predict(chain, prm, tau, s, k, a) >= cur + PREDICT_SLACK:
                     continue
                 s.th[k] = a

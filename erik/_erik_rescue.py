@@ -1,6 +1,7 @@
 """The rescue and the continuity seed: beyond the paper, after the ERIK pipeline.
 
-``refine_and_rescue`` refines the pipeline's best solution (``erik._erik_refine``); when
+``refine_and_rescue`` refines the pipeline's best solution (``erik._erik_refine``), then
+the posture seed (Ψ clamped, refined when it scores lower: ``_posture_seed``); when
 it is still above ``MIRROR_FRACTION`` × threshold, the sign seeds: the posture Ψ with one
 bender negated (θ_k = −ψ_k into its range), for every bender; each is descended
 (``nullspace_refine``), and the lowest, when within ``MIRROR_MARGIN`` of the best so far,
@@ -32,7 +33,7 @@ from ._erik_refine import MAX_ITER, SAME_BASIN, _directions, nullspace_refine, r
 from ._erik_refine_eval import fk_flat
 from ._jit import njit
 from .hyperparameters import KernelParams
-from .joint_model import nearest_turn, safe_angle
+from .joint_model import nearest_turn, safe_angle, step_into
 from .rotations import Quat, qaa, qfrom_array, qmul, qrot
 
 #: The sign seeds run while the refined error is above this fraction of the threshold
@@ -101,8 +102,9 @@ def mirror_seed(chain: Chain, s: Scratch, k: int) -> bool:
     hi = chain.lim[k, 1]
     a = safe_angle(lo, hi, s.posture[k], False)
     # −ψ_k clamped, also on a range beyond ±π: its representative modulo 2π inside the
-    # range (the same pose) was measured worse on random rigs (docs/erik-algorithm.md)
-    m = min(max(-s.posture[k], lo), hi)
+    # range (the same pose) was measured worse on random rigs (docs/erik-algorithm.md);
+    # on a full turn every pose is inside, and step_into takes it
+    m = step_into(lo, hi, -s.posture[k])
     if abs(m - a) < 1e-9:
         return False
     for j in range(s.th.shape[0]):
@@ -158,7 +160,7 @@ def pair_seed(chain: Chain, s: Scratch, k1: int, k2: int) -> bool:
     overwritten) when either negated angle clamps back to the posture's."""
     if not mirror_seed(chain, s, k1):
         return False
-    m = min(max(-s.posture[k2], chain.lim[k2, 0]), chain.lim[k2, 1])
+    m = step_into(chain.lim[k2, 0], chain.lim[k2, 1], -s.posture[k2])
     if abs(m - s.th[k2]) < 1e-9:
         return False
     s.th[k2] = m
@@ -222,7 +224,7 @@ def branch_seed(chain: Chain, s: Scratch, qt: Quat) -> None:
             break
         b = min(1.0, BRANCH_STEP / math.sqrt(size))
         for k in range(n):
-            s.th[k] = min(max(s.th[k] + b * s.fQ[k, 0], chain.lim[k, 0]), chain.lim[k, 1])
+            s.th[k] = step_into(chain.lim[k, 0], chain.lim[k, 1], s.th[k] + b * s.fQ[k, 0])
         fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
 
 
@@ -264,7 +266,7 @@ def random_seed(chain: Chain, s: Scratch, base: float, i: int, keep_bends: bool)
         u = hash01(base + 1.618 * i, 0.731 * k + 0.1 * i, 0.0, 0.0, 0.0)
         if keep_bends and chain.jf[k, 0] == 0:
             a = safe_angle(lo, hi, s.posture[k], False)
-            s.th[k] = a if u < 0.5 else min(max(-a, lo), hi)
+            s.th[k] = a if u < 0.5 else step_into(lo, hi, -a)
         else:
             s.th[k] = lo + (hi - lo) * u
 
@@ -306,6 +308,21 @@ def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> f
 
 
 @njit
+def _posture_seed(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_prev: bool) -> None:
+    """The posture Ψ itself, clamped into the limits: scored (one FK and error) and, when
+    lower than the refined best, refined from there and kept. Ψ costs no posture error,
+    so for a target near Ψ's own end orientation it is the better start, and a target
+    Ψ already faces gets Ψ back; the pipeline can end elsewhere on a rig with tilted axes
+    (docs/erik-algorithm.md, "The posture seed")."""
+    for k in range(s.th.shape[0]):
+        s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
+    e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
+    if e < s.state[0]:
+        _refine_keep(chain, prm, tau, s, has_prev)
+
+
+@njit
 def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, has_prev: bool) -> None:
     """Refine the pipeline's best solution; then, with ``prm.rescue``, the seeds of the
     module docstring, each above its level, keeping the best.
@@ -335,6 +352,7 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
         s.th[:] = s.best[:]
         fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
         _refine_keep(chain, prm, tau, s, has_prev)
+    _posture_seed(chain, prm, tau, s, has_prev)
     if not prm.rescue:
         return
     if s.state[0] > MIRROR_FRACTION * prm.threshold:

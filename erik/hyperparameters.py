@@ -25,16 +25,16 @@ class Hyperparameters:
         error_aggravation: α of Eq. 21–22. Not given by the paper; 1.2 punishes a bend
             near the end-point a little more than one near the root, as §3.6 intends.
         max_iterations: Λ_MaxERIKIterations. Table 8's highest observed count is 13; 15
-            leaves room above it.
+            leaves room above it. At most 10**6.
         max_ccd_iterations: Λ_MaxCCDIterations for CCD and BWCD (§3.2: BWCD usually needs
-            fewer than 5); 10.
+            fewer than 5); 10. At most 10**6.
         ccd_precision: Λ_CCDPrecision on ε = (1 − t·e)/2 (Algorithm 20); 1e-6 ≈ 0.11° of
             aiming error.
         disturbance: Λ_Disturbanceθ [rad] used by AvoidEdges and the offset trick; 1°.
         lalut_step: Sweep step of the LALUT [rad] (paper suggests π/180); π/360 halves the
             interpolation error at twice the (one-off) construction cost.
-        seed: Seed of the non-convergence offset trick's disturbance, so that results
-            are deterministic.
+        seed: Seed of the non-convergence offset trick's disturbance and of the rescue's
+            random seeds, so that results are deterministic; 0 to 2**53.
         symmetric_endpoint, avoid_edges, nonconv_offset_trick, nonconv_ccd_trick: the
             four extensions of §3.9 (all on, as in the paper's evaluation).
         posture_refinement: Beyond the paper (docs/erik-algorithm.md, "Posture
@@ -105,8 +105,9 @@ class Hyperparameters:
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
                 raise SolverError(f"hyperparameter {f} must be an integer, got {type(v).__name__} {v!r}")
             low = 0 if f == "seed" else 1
-            if v < low:
-                raise SolverError(f"hyperparameter {f} must be an integer >= {low}, got {v!r}")
+            high = _INT_HIGH[f]
+            if not low <= v <= high:
+                raise SolverError(f"hyperparameter {f} must be an integer in [{low}, {high}], got {v!r}{_INT_WHY[f]}")
             object.__setattr__(self, f, int(v))
         for f in _BOOLS:
             v = getattr(self, f)
@@ -165,6 +166,15 @@ _FLOATS = (
     "rescue_fraction",
 )
 _INTS = ("max_iterations", "max_ccd_iterations", "seed")
+#: Largest accepted value of each integer: the iteration counts are bounded far above any
+#: use (each iteration costs microseconds); the seed reaches the kernels as a float64,
+#: which holds every integer up to 2**53 exactly (above it, two seeds would be one).
+_INT_HIGH = {"max_iterations": 10**6, "max_ccd_iterations": 10**6, "seed": 2**53}
+_INT_WHY = {
+    "max_iterations": "",
+    "max_ccd_iterations": "",
+    "seed": " (the kernels take the seed as a float64, exact up to 2**53)",
+}
 _BOOLS = (
     "symmetric_endpoint",
     "avoid_edges",

@@ -29,9 +29,13 @@ def check_target(target_wxyz: ArrayLike, what: str = "target") -> FloatArray:
     """Validate a unit quaternion (w, x, y, z); returns a normalised float64 copy (4,), sign kept."""
     refuse_non_real(target_wxyz, what, TargetError)
     try:
-        q = np.asarray(target_wxyz, dtype=np.float64).reshape(-1)
+        q = np.asarray(target_wxyz, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise TargetError(f"{what}: not a quaternion (w, x, y, z): {target_wxyz!r}") from exc
+    if q.shape == (1, 4):  # one row of a (T, 4) array
+        q = q[0]
+    if q.ndim != 1:
+        raise TargetError(f"{what}: one quaternion (w, x, y, z) of shape (4,), got shape {q.shape}")
     if q.shape != (4,):
         raise TargetError(f"{what}: a quaternion has 4 components (w, x, y, z), got {q.size}")
     if not np.all(np.isfinite(q)):

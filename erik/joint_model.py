@@ -214,6 +214,34 @@ def nearest_turn(lo: float, hi: float, theta: float) -> float:
     return best
 
 
+#: A range at least this close to 2π [rad] is a full turn: its two limits are one pose.
+FULL_TURN_TOL = 1e-9
+
+
+@njit(inline="always")
+def full_turn(lo: float, hi: float) -> bool:
+    """True when the range [lo, hi] [rad] spans a whole turn (within ``FULL_TURN_TOL``)."""
+    return hi - lo >= 2.0 * math.pi - FULL_TURN_TOL
+
+
+@njit(inline="always")
+def step_into(lo: float, hi: float, theta: float) -> float:
+    """θ [rad], the result of a step of the posture refinement, into the range [lo, hi]:
+    on a full turn (``full_turn``) wrapped by whole turns into [lo, lo + 2π), then
+    clamped (rounding only); otherwise clamped. A full-turn joint has no limit to stop
+    at: its two limits are one pose, and clamping there would stop a descent at a seam
+    whose place depends only on where the user wrote the range (docs/any-rig.md, "Full
+    turns"). A range short of a full turn clamps exactly as before, bit for bit."""
+    if hi - lo >= 2.0 * math.pi - FULL_TURN_TOL:
+        two_pi = 2.0 * math.pi
+        theta = theta - two_pi * math.floor((theta - lo) / two_pi)
+    if theta < lo:
+        return lo
+    if theta > hi:
+        return hi
+    return theta
+
+
 @njit
 def safe_angle(lo: float, hi: float, theta: float, cycle: bool) -> float:
     """SafeAngle(k, θ, bCycle) (§7.1): θ [rad] clamped into [lo, hi].
@@ -239,4 +267,14 @@ def safe_angle(lo: float, hi: float, theta: float, cycle: bool) -> float:
     return theta
 
 
-__all__ = ["JointModel", "build_joint_model", "latitude", "lalut_query", "nearest_turn", "safe_angle"]
+__all__ = [
+    "FULL_TURN_TOL",
+    "JointModel",
+    "build_joint_model",
+    "full_turn",
+    "latitude",
+    "lalut_query",
+    "nearest_turn",
+    "safe_angle",
+    "step_into",
+]

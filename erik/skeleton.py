@@ -9,6 +9,7 @@ joint k+1's origin, in joint k's frame after its own rotation) and limits
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -23,6 +24,7 @@ PARALLEL_TOL = 1e-6
 
 
 def _frozen_vector(value: ArrayLike, what: str, joint: str) -> FloatArray:
+    refuse_non_real(value, f"joint {joint!r}: {what}", SkeletonError)
     try:
         arr = np.array(value, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError) as exc:
@@ -33,6 +35,18 @@ def _frozen_vector(value: ArrayLike, what: str, joint: str) -> FloatArray:
         raise SkeletonError(f"joint {joint!r}: {what} is not finite: {arr.tolist()}")
     arr.flags.writeable = False
     return arr
+
+
+def _real_limit(value: object, what: str, joint: str) -> float:
+    """A joint limit [rad] as a float: a real number (numpy scalars too), never a bool,
+    complex number or text."""
+    refuse_non_real(value, f"joint {joint!r}: {what}", SkeletonError)
+    if np.ndim(value) != 0:  # type: ignore[arg-type]
+        raise SkeletonError(f"joint {joint!r}: {what} must be one number [rad], got {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise SkeletonError(f"joint {joint!r}: {what} must be a number [rad], got {value!r}") from exc
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,7 +86,8 @@ class Joint:
         axis = axis / n
         axis.flags.writeable = False
         seg = _frozen_vector(self.segment, "segment", self.name)
-        lo, hi = float(self.min_angle), float(self.max_angle)
+        lo = _real_limit(self.min_angle, "min angle", self.name)
+        hi = _real_limit(self.max_angle, "max angle", self.name)
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise SkeletonError(f"joint {self.name!r}: limits must be finite, got [{lo}, {hi}]")
         if lo > hi:
@@ -133,6 +148,10 @@ class Skeleton:
     is_twister: BoolArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        if isinstance(self.joints, Joint) or not isinstance(self.joints, Iterable) or isinstance(self.joints, str):
+            raise SkeletonError(
+                f"skeleton {self.name!r}: joints must be a sequence of erik.Joint, got {type(self.joints).__name__}"
+            )
         joints = tuple(self.joints)
         if not joints:
             raise SkeletonError(f"skeleton {self.name!r}: the chain is empty (needs at least one joint)")
@@ -228,20 +247,48 @@ class Skeleton:
         return Skeleton(self.joints, name=name, aim=self.aim)
 
 
+#: Values that numpy would turn into numbers but are not real numbers: a complex loses its
+#: imaginary part with only a warning, True becomes 1 rad, "1.5" is parsed, None is NaN.
+_NOT_REAL = (complex, bool, np.complexfloating, np.bool_, str, bytes, np.str_, np.bytes_, type(None))
+
+
+def _kind_name(v: object) -> str:
+    if isinstance(v, (complex, np.complexfloating)):
+        return "complex values"
+    if isinstance(v, (bool, np.bool_)):
+        return "boolean values"
+    if v is None:
+        return "None"
+    return "text"
+
+
 def refuse_non_real(value: object, what: str, error: type[Exception]) -> None:
-    """Raise ``error`` for complex or boolean input (numpy would drop the imaginary part
-    with only a warning, and take True as 1 rad)."""
+    """Raise ``error`` for anything but real numbers: complex, boolean, text or None
+    values (numpy would drop the imaginary part with only a warning, take True as 1 rad
+    and parse "1.5"), and masked arrays with masked values (numpy drops the mask)."""
+    if isinstance(value, np.ma.MaskedArray):
+        if np.ma.is_masked(value):
+            raise error(f"{what}: masked values (numpy would drop the mask and use what lies under it)")
+        value = np.ma.getdata(value)
     kind = getattr(getattr(value, "dtype", None), "kind", None)
-    if kind is None and isinstance(value, (list, tuple)):
+    if kind in ("c", "b", "U", "S"):
+        name = {"c": "complex values", "b": "boolean values"}.get(kind, "text")
+        raise error(f"{what}: expected real numbers, got {name}")
+    flat: Iterable[object]
+    if kind == "O" or (kind is None and isinstance(value, (list, tuple))):
         try:
             flat = np.asarray(value, dtype=object).ravel()
         except ValueError:  # ragged: numpy's own conversion reports it
             return
-        if any(isinstance(v, (complex, bool, np.complexfloating, np.bool_)) for v in flat):
-            raise error(f"{what}: expected real numbers, got complex or boolean values")
+    elif kind is None:
+        flat = (value,)
+    else:
         return
-    if isinstance(value, (complex, bool, np.complexfloating, np.bool_)) or kind in ("c", "b"):
-        raise error(f"{what}: expected real numbers, got complex or boolean values")
+    for v in flat:
+        if isinstance(v, _NOT_REAL):
+            raise error(f"{what}: expected real numbers, got {_kind_name(v)}")
+        if isinstance(v, np.ndarray) and v.dtype.kind in ("c", "b", "U", "S", "O"):
+            refuse_non_real(v, what, error)
 
 
 def effective_segment_directions(segments: FloatArray) -> FloatArray:

@@ -150,6 +150,15 @@ def test_rig_init_blender_export_guesses_axes_and_sets_no_limits(blender_rig, ca
     assert "set your limits" in blender_rig.read_text()
 
 
+def test_an_unknown_skeleton_type_is_refused_with_every_kind_accepted(tmp_path, capsys):
+    bad = tmp_path / "arm.xml"
+    bad.write_text("<robot/>")
+    assert run("rig", "init", bad) == 2
+    line = _err_line(capsys)
+    assert "arm.xml: unknown skeleton file type '.xml'" in line and ".urdf" in line and ".usda" in line
+    assert list(tmp_path.iterdir()) == [bad]
+
+
 def test_foreign_usd_without_rig_file_is_refused_with_the_fix(tmp_path, capsys):
     assert run("warp", BLENDER_USD, "-t", YAW, "-o", tmp_path / "o.usda") == 2
     line = _err_line(capsys)

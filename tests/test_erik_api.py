@@ -80,6 +80,47 @@ def test_complex_and_bool_targets_refused(bad):
         s.solve_batch(np.zeros((1, 5)), [bad])
 
 
+@pytest.mark.parametrize(
+    "bad",
+    ["1000", None, ["1", "0", "0", "0"], np.array([1.0, 0, 0, None], dtype=object), np.array(["1", "0", "0", "0"])],
+)
+def test_text_and_none_targets_refused(bad):
+    s = Solver(erik.preset("C"))
+    with pytest.raises(erik.ErikError, match="real numbers"):
+        s.solve(bad, np.zeros(5))
+
+
+def test_a_target_of_another_shape_is_refused_and_one_row_is_taken():
+    s = Solver(erik.preset("C"))
+    with pytest.raises(erik.ErikError, match=r"shape \(2, 2\)"):
+        s.solve(np.array([[1.0, 0], [0, 0]]), np.zeros(5))
+    with pytest.raises(erik.ErikError, match="masked"):
+        s.solve(np.ma.array([1.0, 0, 0, 0], mask=[0, 1, 0, 0]), np.zeros(5))
+    one = s.solve([1.0, 0, 0, 0], np.zeros(5))
+    row = s.solve([[1.0, 0, 0, 0]], np.zeros(5))
+    unmasked = s.solve(np.ma.array([1.0, 0, 0, 0]), np.zeros(5))
+    assert np.array_equal(np.asarray(one.angles), np.asarray(row.angles))
+    assert np.array_equal(np.asarray(one.angles), np.asarray(unmasked.angles))
+
+
+@pytest.mark.parametrize(
+    "limits, axis",
+    [((False, True), (1, 0, 0)), ((1j, 2), (1, 0, 0)), ((None, 1), (1, 0, 0)), (("-1", "1"), (1, 0, 0))]
+    + [((-1, 1), ("1", "0", "0")), ((-1, 1), (True, False, False)), (([-1], 1), (1, 0, 0))],
+)
+def test_joints_refuse_what_is_not_a_real_number(limits, axis):
+    with pytest.raises(erik.SkeletonError, match="joint 'a'"):
+        erik.Joint("a", axis, (0, 1, 0), *limits)
+
+
+def test_joints_take_numpy_scalars_and_skeletons_refuse_what_is_not_joints():
+    j = erik.Joint("a", np.array([1, 0, 0], dtype=np.int32), (0, 1, 0), np.float32(-1), np.int64(1))
+    assert (j.min_angle, j.max_angle) == (-1.0, 1.0) and type(j.min_angle) is float
+    for bad in (None, j, "ab"):
+        with pytest.raises(erik.SkeletonError, match="sequence of erik.Joint"):
+            erik.Skeleton(bad)
+
+
 @pytest.mark.parametrize("bad", [np.zeros(5, dtype=complex), np.zeros(5, dtype=bool), [0, 0, True, 0, 0]])
 def test_complex_and_bool_angles_refused(bad):
     s = Solver(erik.preset("C"))
@@ -116,6 +157,9 @@ def test_status_tells_converged_stuck_and_max_iterations():
         ("threshold", "0.04"),
         ("max_iterations", np.bool_(True)),
         ("threshold", float("nan")),
+        ("max_iterations", 2**63),
+        ("max_ccd_iterations", 10**6 + 1),
+        ("seed", 2**53 + 1),
     ],
 )
 def test_hyperparameters_refuse_wrong_types(field, value):

@@ -24,6 +24,7 @@ from independent_maths import qmul as _qmul
 from independent_maths import rotate as _rotate
 
 import erik
+from erik.random_rig import random_rig
 
 ALPHA, W_O, W_P = 1.2, 1.0, 0.2
 
@@ -34,12 +35,6 @@ CASES = [
         [0.0, 1.603604, -2.730679, -2.097295, 0.0],
         [-0.236675, -0.627429, 0.004724, -0.741819],
         [-1.092139, 1.620245, 2.955584, 2.097295, 0.828915],
-    ),
-    (
-        "D",
-        [0.0, -1.562832, -2.669027, 2.908264, 0.0],
-        [-0.086819, -0.467513, -0.56745, -0.672231],
-        [-2.2145, -1.562832, 2.669027, -2.786597, -0.763353],
     ),
     (
         "G",
@@ -344,7 +339,10 @@ def test_no_classic_solver_beats_erik_on_the_rescued_samples(case: int) -> None:
 def _dls_steps(sk: erik.Skeleton, psi: np.ndarray, goal: np.ndarray, steps: int) -> np.ndarray:
     """A classic DLS on the orientation alone, written here: e the rotation vector of
     goal·Ω⁻¹ (the shorter way), J's columns the joints' world axes, dθ = Jᵀ(J Jᵀ + λ²I)⁻¹ e
-    with λ² = 1e-6, each step's norm at most 0.5 rad, clipped into the limits."""
+    with λ² = 1e-6, each step's norm at most 0.5 rad, clipped into the limits (a
+    full-turn range, whose ends are one pose, wrapped by whole turns first)."""
+    lo, hi = np.asarray(sk.lower), np.asarray(sk.upper)
+    full = hi - lo >= 2 * math.pi - 1e-9
     th = np.clip(psi, sk.lower, sk.upper)
     for _ in range(steps):
         q = np.array([1.0, 0.0, 0.0, 0.0])
@@ -360,7 +358,8 @@ def _dls_steps(sk: erik.Skeleton, psi: np.ndarray, goal: np.ndarray, steps: int)
         J = np.array(axes).T
         step = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), e)
         step *= min(1.0, 0.5 / np.linalg.norm(step))
-        th = np.clip(th + step, sk.lower, sk.upper)
+        th = th + step
+        th = np.clip(np.where(full, lo + np.mod(th - lo, 2 * math.pi), th), lo, hi)
     return th
 
 
@@ -534,3 +533,83 @@ def test_random_seeds_are_drawn_inside_the_limits_and_half_keep_the_bends() -> N
     assert np.all(uniform.max(axis=0) - uniform.min(axis=0) > 0.5 * (sk.upper - sk.lower))
     signs = np.sign(np.array(draws[1::2])[:, 1:5])
     assert np.any(signs != signs[0])  # the benders' signs vary from seed to seed
+
+
+#: A user's rig (a new-user trial, 2026-12-15): tilted axes, a zero-length segment, a
+#: range that excludes 0 and one beyond π. Before the posture seed the default returned a
+#: non-zero error for 90 of 150 postures given their own end orientation (up to 0.0013).
+OWN_RIG = (
+    [(0, 1, 0), (1, 0.2, 0.1), (0, 0, 1), (0.3, -0.7, 0.2)],
+    [(0, 0.3, 0), (0.1, 0.5, -0.2), (0, 0, 0), (0.7, -0.1, 0.3)],
+    [(-math.pi, math.pi), (-0.3, 1.7), (0.4, 1.2), (0.0, 1.5 * math.pi)],
+)
+
+
+@pytest.mark.parametrize("which", ["own", "random"])
+def test_a_target_the_posture_already_faces_gives_the_posture_back(which: str) -> None:
+    """τ = Ω(Ψ) with Ψ inside the limits: Ψ itself scores 0, so the refined result must
+    score 0 too (the posture seed, docs/erik-algorithm.md), on a user's rig and on random
+    rigs of ``erik.random_rig.random_rig``; judged with this file's FK and error."""
+    rng = np.random.default_rng(21)
+    rigs = [_rig(OWN_RIG)] if which == "own" else [random_rig(rng) for _ in range(12)]
+    worst = 0.0
+    for sk in rigs:
+        psi = rng.uniform(sk.lower, sk.upper, (60 if which == "own" else 10, sk.n_joints))
+        tau = np.array([_fk(sk, p)[0] for p in psi])
+        got = np.array(erik.Solver(sk).solve_pairs(psi, tau).angles)
+        for p, t, g in zip(psi, tau, got, strict=True):
+            assert np.all(g >= sk.lower) and np.all(g <= sk.upper)
+            worst = max(worst, _combined(sk, g, t, p))
+    assert worst < 1e-9
+
+
+def _full_turn_rig(lo: float) -> erik.Skeleton:
+    """Three tilted full-turn joints [lo, lo + 2π] and a bender: one rig for every lo."""
+    axes = [(0, 0, 1), (1, 0.3, 0), (0, 0.3, 1), (1, 0, 0)]
+    segments = [(0, 1, 0), (0.3, 1, 0.2), (0.2, 0.5, 0), (0, 0.4, 0)]
+    limits = [(lo, lo + 2 * math.pi)] * 3 + [(-1.0, 1.0)]
+    return _rig((axes, segments, limits), f"turn{lo}")
+
+
+@pytest.mark.parametrize("lo", [0.0, -2 * math.pi, 1.0])
+def test_where_a_full_turn_range_starts_does_not_change_the_answer(lo: float) -> None:
+    """A full-turn range [lo, lo + 2π] has no limit (its ends are one pose): the refined
+    error must not depend on lo (step_into, docs/any-rig.md "Full turns"). Before it, with
+    lo = 0 44 of 300 pairs ended more than 1e-3 worse than with lo = −π; judged with this
+    file's error on the same poses (angles mapped into each range by whole turns)."""
+    rng = np.random.default_rng(9)
+    tau = rng.normal(size=(150, 4))
+    tau /= np.linalg.norm(tau, axis=1, keepdims=True)
+    psi = rng.uniform(-math.pi, math.pi, (150, 4))
+    psi[:, 3] = rng.uniform(-1, 1, 150)
+    ref_sk, sk = _full_turn_rig(-math.pi), _full_turn_rig(lo)
+    mapped = psi.copy()
+    mapped[:, :3] = lo + np.mod(psi[:, :3] - lo, 2 * math.pi)
+    ref = np.array(erik.Solver(ref_sk).solve_pairs(psi, tau).angles)
+    got = np.array(erik.Solver(sk).solve_pairs(mapped, tau).angles)
+    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
+    e_ref = np.array([_combined(ref_sk, a, t, p) for a, t, p in zip(ref, tau, psi, strict=True)])
+    e_got = np.array([_combined(sk, a, t, p) for a, t, p in zip(got, tau, mapped, strict=True)])
+    assert np.mean(np.abs(e_got - e_ref) > 1e-3) <= 0.02
+    assert abs(e_got.mean() - e_ref.mean()) <= 2e-4
+
+
+#: A D sample (full turns, ±π) the sign seeds were added for: the refinement alone ended
+#: more than 0.005 above the oracle's witness while it clamped at ±π. With step_into it
+#: wraps there, and the refinement alone reaches the witness's basin.
+WRAP_CASE = (
+    [0.0, -1.562832, -2.669027, 2.908264, 0.0],
+    [-0.086819, -0.467513, -0.56745, -0.672231],
+    [-2.2145, -1.562832, 2.669027, -2.786597, -0.763353],
+)
+
+
+def test_on_full_turns_the_refinement_alone_crosses_the_seam() -> None:
+    """WRAP_CASE with ``rescue=False``: within 0.005 of the oracle's witness, every angle
+    inside its limits (this file's FK and error)."""
+    sk = erik.preset("D")
+    psi, tau, witness = (np.array(v, float) for v in WRAP_CASE)
+    tau /= np.linalg.norm(tau)
+    got = np.array(erik.Solver(sk, erik.Hyperparameters(rescue=False)).solve(tau, psi).angles)
+    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
+    assert _combined(sk, got, tau, psi) <= _combined(sk, witness, tau, psi) + 0.005

@@ -191,7 +191,8 @@ def test_warm_start_never_worse_than_previous():
         ([1, 0, 0], "4 components"),
         ([float("nan"), 0, 0, 1], "NaN"),
         ([2, 0, 0, 0], "unit length"),
-        ("abc", "not a quaternion"),
+        ("abc", "real numbers, got text"),
+        ([[1, 0], [0, 0]], r"shape \(2, 2\)"),
     ],
 )
 def test_bad_targets(target, message):

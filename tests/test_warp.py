@@ -164,6 +164,10 @@ def test_bad_options(tmp_path, capsys):
     assert "must end in .usd" in capsys.readouterr().err
     assert run("warp", LIB, "-t", YAW, "-o", tmp_path / "o.usda", "--posture", "grumpy") == 2
     assert "no posture named 'grumpy'" in capsys.readouterr().err
+    for fps, match in (("nan", "finite number"), ("inf", "10000"), ("3e6", "10000"), ("0", "--fps")):
+        assert run("warp", LIB, "-t", YAW, "-o", tmp_path / "o.usda", "--fps", fps) == 2
+        err = capsys.readouterr().err
+        assert "--fps" in err and match in err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -123,8 +123,11 @@ def read_draft(skeleton_path: PathLike, *, root: str | None = None, tip: str | N
 
         src = read_usd_source(pathlib.Path(spec), root=root, tip=tip)
         return src.draft, src
-    from .skeleton_file import load_skeleton
+    from .skeleton_file import SKELETON_TABLE_SUFFIXES, load_skeleton
 
+    if suffix and suffix not in SKELETON_TABLE_SUFFIXES:
+        kinds = ", ".join(SKELETON_TABLE_SUFFIXES + USD_READ_SUFFIXES + URDF_SUFFIXES)
+        raise FileFormatError(pathlib.Path(spec), "", f"unknown skeleton file type {suffix!r}; use {kinds}")
     if root is not None or tip is not None:
         raise ErikError(f"{spec}: --root / --tip choose a chain in a USD or URDF skeleton; {spec} is one chain already")
     return _draft_of(Rig.canonical(load_skeleton(spec), symmetric_endpoint=True)), None
