@@ -103,7 +103,8 @@ def terms(
 ) -> tuple[float, float]:
     """(ε_orientation, ε_posture) of ``theta`` (n,) [rad].
 
-    ``m`` (n,) 1.0 for a counted joint (Algorithm 6: not a twister, non-zero segment);
+    ``m`` (n,) 1.0 for a counted joint (Algorithm 6: not a twister, non-zero segment; or a
+    twister right after a zero-length bender, docs/conventions.md §2);
     ``geo`` (6n + 14,) packs axes, segments, root direction, aim axis, target (w, x, y, z),
     α, the SymmetricEndpoint switch, w_o and w_p (``Rig.pack``); ``post_dir`` (n, 3) the
     posture's unit segment directions; ``pos`` scratch (n + 1, 3) for the positions.
@@ -263,6 +264,16 @@ class Rig:
             eff[k] = below
         twister = np.abs((axes * eff).sum(axis=1)) > 1.0 - PARALLEL_TOL
         counted = ((~twister) & (lengths > 1e-12)).astype(np.float64)
+        # docs/conventions.md §2: a twister's segment right after a zero-length bender
+        # (only zero-length segments between) carries that bender's bend: counted
+        below_zero_bender = False
+        for k in range(len(lengths)):
+            if lengths[k] > 1e-12:
+                if twister[k] and below_zero_bender:
+                    counted[k] = 1.0
+                below_zero_bender = False
+            elif not twister[k]:
+                below_zero_bender = True
         return cls(
             axes,
             segs,

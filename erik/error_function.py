@@ -122,9 +122,27 @@ class ErrorTerms(NamedTuple):
 
 
 def counted_joints(skeleton: Skeleton) -> IntArray:
-    """int64 mask (n,): 1 where a joint contributes to the posture error (Eq. 21–22)."""
+    """int64 mask (n,): 1 where a joint's segment enters the posture error (Eq. 21–22).
+
+    A joint counts when its segment is non-zero and it is not a twister (Algorithm 6), and
+    also a twister whose non-zero segment comes right after a bender with a zero-length
+    segment (only zero-length segments between them): that bender's bend shows in no
+    segment but this one — a robot wrist written as a zero-length bender and then a
+    twister carrying the offset, as every joint pair of a KUKA iiwa's URDF. Without it such
+    a chain's posture term counts nothing. On a chain without zero-length segments (every
+    preset) the mask is Algorithm 6's (docs/conventions.md §2).
+    """
     seg_len = np.linalg.norm(skeleton.segments, axis=1)
-    out: IntArray = ((~skeleton.is_twister) & (seg_len > 1e-12)).astype(np.int64)
+    twister = skeleton.is_twister
+    out: IntArray = ((~twister) & (seg_len > 1e-12)).astype(np.int64)
+    carried = False  # a zero-length bender above, only zero-length segments since
+    for k in range(skeleton.n_joints):
+        if seg_len[k] > 1e-12:
+            if twister[k] and carried:
+                out[k] = 1
+            carried = False
+        elif not twister[k]:
+            carried = True
     return out
 
 

@@ -231,7 +231,8 @@ def step_into(lo: float, hi: float, theta: float) -> float:
     clamped (rounding only); otherwise clamped. A full-turn joint has no limit to stop
     at: its two limits are one pose, and clamping there would stop a descent at a seam
     whose place depends only on where the user wrote the range (docs/any-rig.md, "Full
-    turns"). A range short of a full turn clamps exactly as before, bit for bit."""
+    turns and the posture seed"). A range short of a full turn clamps exactly as before,
+    bit for bit."""
     if hi - lo >= 2.0 * math.pi - FULL_TURN_TOL:
         two_pi = 2.0 * math.pi
         theta = theta - two_pi * math.floor((theta - lo) / two_pi)

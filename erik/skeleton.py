@@ -267,9 +267,9 @@ def refuse_non_real(value: object, what: str, error: type[Exception]) -> None:
     values (numpy would drop the imaginary part with only a warning, take True as 1 rad
     and parse "1.5"), and masked arrays with masked values (numpy drops the mask)."""
     if isinstance(value, np.ma.MaskedArray):
-        if np.ma.is_masked(value):
+        if np.any(np.asarray(value.mask)):
             raise error(f"{what}: masked values (numpy would drop the mask and use what lies under it)")
-        value = np.ma.getdata(value)
+        value = value.data
     kind = getattr(getattr(value, "dtype", None), "kind", None)
     if kind in ("c", "b", "U", "S"):
         name = {"c": "complex values", "b": "boolean values"}.get(kind, "text")

@@ -150,6 +150,41 @@ def test_rig_init_blender_export_guesses_axes_and_sets_no_limits(blender_rig, ca
     assert "set your limits" in blender_rig.read_text()
 
 
+_TWISTERS_ONLY = """<robot name="tw">
+  <link name="a"/><link name="b"/><link name="c"/>
+  <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0 0 0.5"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1"/></joint>
+</robot>
+"""
+
+
+def test_a_chain_whose_posture_term_counts_nothing_is_reported(tmp_path, capsys):
+    """Two twisters on one axis: no bend to keep. rig init notes it, warp warns (stderr)
+    and still writes its output; a chain with a bend gets no such line."""
+    urdf = tmp_path / "tw.urdf"
+    urdf.write_text(_TWISTERS_ONLY)
+    assert run("rig", "init", urdf, "-o", tmp_path / "tw.rig.toml") == 0
+    printed = capsys.readouterr()
+    assert "note: " in printed.out and "the posture term counts no joint of this chain" in printed.out
+    lib = tmp_path / "p.csv"
+    lib.write_text("name,j1_deg,j2_deg\nrest,10,20\n")
+    assert (
+        run("warp", lib, "--skeleton", urdf, "-t", ASSETS / "targets" / "sphere.csv", "--csv", tmp_path / "o.csv", "-q")
+        == 0
+    )
+    err = capsys.readouterr().err
+    assert "erik: warning:" in err and "the posture term counts no joint of this chain" in err
+    assert (tmp_path / "o.csv").exists()
+    bent = tmp_path / "bent.urdf"  # j1 about Y: a bend to keep, no line
+    bent.write_text(
+        _TWISTERS_ONLY.replace('<child link="b"/><axis xyz="0 0 1"/>', '<child link="b"/><axis xyz="0 1 0"/>')
+    )
+    assert run("rig", "init", bent, "-o", tmp_path / "bent.rig.toml") == 0
+    assert "counts no joint" not in capsys.readouterr().out
+
+
 def test_an_unknown_skeleton_type_is_refused_with_every_kind_accepted(tmp_path, capsys):
     bad = tmp_path / "arm.xml"
     bad.write_text("<robot/>")

@@ -1,7 +1,9 @@
 """posture_refinement=False is the paper's algorithm: the results recorded before issue 12.
 
 tests/data/paper_snapshot.npz was made by tests/data/make_paper_snapshot.py with the code
-of commit 6ec9143 (see that script). Batches must match bit for bit. Single solves
+of commit 6ec9143 (see that script), C-DH's entries again when its posture term began to
+count the twister after its zero-length bender (docs/conventions.md §2; the error function
+changed, not the algorithm). Batches must match bit for bit. Single solves
 match wherever the old and the new target normalisation agree; where they did not (the
 old ``solve`` divided by a 1-D ``np.linalg.norm``, ``solve_batch`` by ``norm(axis=1)``;
 issue 12 item 4 makes both use ``erik.inputs.unit_rows``) the last bits may differ.

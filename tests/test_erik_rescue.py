@@ -150,11 +150,20 @@ def _directions(sk: erik.Skeleton) -> np.ndarray:
 
 
 def _counted(sk: erik.Skeleton) -> np.ndarray:
-    """Joints the posture term counts: not twisters (axis ∥ segment direction), non-zero segment."""
+    """Joints the posture term counts: not twisters (axis ∥ segment direction), non-zero
+    segment; and a twister with a non-zero segment whose run of zero-length segments
+    just above holds a bender (docs/conventions.md §2)."""
     axes = np.asarray(sk.axes, float)
     axes = axes / np.linalg.norm(axes, axis=1, keepdims=True)
     twister = np.abs((axes * _directions(sk)).sum(axis=1)) > 1 - 1e-6
-    return ~twister & (np.linalg.norm(np.asarray(sk.segments, float), axis=1) > 1e-12)
+    nonzero = np.linalg.norm(np.asarray(sk.segments, float), axis=1) > 1e-12
+    counted = ~twister & nonzero
+    for k in np.flatnonzero(twister & nonzero):
+        j = k - 1
+        while j >= 0 and not nonzero[j]:
+            counted[k] |= not twister[j]
+            j -= 1
+    return counted
 
 
 def _orientation(sk: erik.Skeleton, th: np.ndarray, tau: np.ndarray) -> float:
@@ -574,7 +583,7 @@ def _full_turn_rig(lo: float) -> erik.Skeleton:
 @pytest.mark.parametrize("lo", [0.0, -2 * math.pi, 1.0])
 def test_where_a_full_turn_range_starts_does_not_change_the_answer(lo: float) -> None:
     """A full-turn range [lo, lo + 2π] has no limit (its ends are one pose): the refined
-    error must not depend on lo (step_into, docs/any-rig.md "Full turns"). Before it, with
+    error must not depend on lo (step_into, docs/any-rig.md, "Full turns and the posture seed"). Before it, with
     lo = 0 44 of 300 pairs ended more than 1e-3 worse than with lo = −π; judged with this
     file's error on the same poses (angles mapped into each range by whole turns)."""
     rng = np.random.default_rng(9)
@@ -613,3 +622,47 @@ def test_on_full_turns_the_refinement_alone_crosses_the_seam() -> None:
     got = np.array(erik.Solver(sk, erik.Hyperparameters(rescue=False)).solve(tau, psi).angles)
     assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
     assert _combined(sk, got, tau, psi) <= _combined(sk, witness, tau, psi) + 0.005
+
+
+def _iiwa() -> erik.Skeleton:
+    """A KUKA LBR iiwa 14 R820 as its URDF writes it (rtb-data's lbr_iiwa_14_r820.urdf,
+    through erik's URDF reader): each bending joint has a zero-length segment and the
+    twister after it carries the link's offset along its own axis."""
+    d = math.radians
+    axes = [(0, 0, 1), (0, 1, 0), (0, 0, 1), (0, -1, 0), (0, 0, 1), (0, 1, 0), (0, 0, 1)]
+    segments = [(0, 0, 0.36), (0, 0, 0), (0, 0, 0.42), (0, 0, 0), (0, 0, 0.4), (0, 0, 0), (0, 0, 0.126)]
+    limits = [(-d(170), d(170)), (-d(120), d(120))] * 3 + [(-d(175), d(175))]
+    return _rig((axes, segments, limits), "iiwa")
+
+
+def test_a_zero_length_benders_bend_counts_in_the_twister_below_it() -> None:
+    """docs/conventions.md §2: on the iiwa the bends of joints a2, a4, a6 show only in the
+    segments of a3, a5, a7; those count (and C-DH's joint 3 in joint 4's). On the paper's
+    presets the mask is Algorithm 6's."""
+    from erik.error_function import counted_joints
+
+    sk = _iiwa()
+    assert _counted(sk).tolist() == [False, False, True, False, True, False, True]
+    assert counted_joints(sk).tolist() == [0, 0, 1, 0, 1, 0, 1]
+    assert counted_joints(erik.preset("C-DH")).tolist() == [0, 1, 1, 0, 1]  # joint 3's bend, in 4's segment
+    for name in "ABCDEFG":  # no zero-length segment: Algorithm 6's mask
+        p = erik.preset(name)
+        plain = ~p.is_twister & (np.linalg.norm(p.segments, axis=1) > 1e-12)
+        assert np.array_equal(counted_joints(p).astype(bool), plain) and np.array_equal(_counted(p), plain)
+    psi = np.radians([0, 30, 0, -40, 0, 20, 0])
+    bent = np.radians([0, -99.8, 0, -40, 0, 20, 0])
+    tau = _fk(sk, bent)[0]
+    e = erik.score(sk, bent, target_wxyz=tau, posture_angles=psi)
+    assert e.posture > 0.05 and abs(e.posture - _posture(sk, bent, psi)) < 1e-12
+
+
+def test_on_the_iiwa_a_target_the_posture_faces_keeps_its_bends() -> None:
+    """Before the iiwa's posture term counted anything, any orientation solution scored 0
+    and the solver returned the pipeline's, bends changed (a2 30° → −99.8° in a user's
+    warp). Now the result scores 0 with this file's error: every bend as Ψ's."""
+    sk = _iiwa()
+    rng = np.random.default_rng(4)
+    psi = rng.uniform(sk.lower, sk.upper, (40, 7))
+    tau = np.array([_fk(sk, p)[0] for p in psi])
+    got = np.array(erik.Solver(sk).solve_pairs(psi, tau).angles)
+    assert max(_combined(sk, g, t, p) for g, t, p in zip(got, tau, psi, strict=True)) < 1e-9

@@ -52,7 +52,12 @@ def own_errors(
         if L[k] > 1e-12:
             below = segs[k] / L[k]
         eff[k] = below
-    counted = (np.abs(np.sum(axes * eff, axis=1)) <= 1 - 1e-6) & (L > 1e-12)
+    twister = np.abs(np.sum(axes * eff, axis=1)) > 1 - 1e-6
+    counted = ~twister & (L > 1e-12)
+    for k in np.flatnonzero(twister & (L > 1e-12)):  # a twister right below zero-length benders
+        above = range(k - 1, -1, -1)
+        zeros = [j for j in above if all(L[i] <= 1e-12 for i in range(j, k))]
+        counted[k] = any(not twister[j] for j in zeros)
 
     def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         w1, x1, y1, z1 = np.moveaxis(a, -1, 0)

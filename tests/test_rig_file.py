@@ -176,6 +176,7 @@ def test_refusals_name_the_joint_and_the_fix(tmp_path: pathlib.Path) -> None:
         ('axis = "X"', "axis = [0, 0, 0]", "joints.Bone.axis: must be a finite, non-zero vector"),
         ("min_deg = -180.0", 'min_deg = "low"', "joints.Bone.min_deg: must be a finite number"),
         ("max_deg = 180.0", "max_deg = -190.0", "joints.Bone: min_deg -180.0 > max_deg -190.0; swap them"),
+        ("max_deg = 180.0", "max_deg = 400.0", "joints.Bone: min_deg -180.0 .. max_deg 400.0 spans 580°, more than"),
         ('zero_rule = "rest"', 'zero_rule = "tpose"', "zero_rule: is 'tpose'; one of rest, bind, urdf, canonical"),
         ('zero_rule = "rest"', "", "zero_rule: missing: say which rest rule angle zero refers to"),
         ("symmetric_endpoint = false", "symmetric_endpoint = 1", "symmetric_endpoint: must be true or false"),

@@ -308,17 +308,27 @@ def _write(tmp_path, text, name="r.urdf"):
 @pytest.mark.parametrize(
     "kind, extra, where, message",
     [
-        ("revolute", "", "line 6", "revolute joint 'j2' has no <limit lower=... upper=...> [rad]"),
-        ("prismatic", '<limit lower="0" upper="1"/>', "line 6", "joint 'j2' is prismatic: erik's chain takes revolute"),
-        ("floating", "", "line 6", "joint 'j2' is floating"),
-        ("planar", "", "line 6", "joint 'j2' is planar"),
+        ("revolute", "", "line 6, column 3", "revolute joint 'j2' has no <limit lower=... upper=...> [rad]"),
+        (
+            "prismatic",
+            '<limit lower="0" upper="1"/>',
+            "line 6, column 3",
+            "joint 'j2' is prismatic: erik's chain takes revolute",
+        ),
+        ("floating", "", "line 6, column 3", "joint 'j2' is floating"),
+        ("planar", "", "line 6, column 3", "joint 'j2' is planar"),
         ("screw", "", "line 6, column 3", "joint 'j2': unknown type 'screw'"),
-        ("revolute", '<limit lower="1" upper="-1"/>', "line 6", "joint 'j2': <limit lower=1> is above upper=-1"),
-        ("continuous", '<mimic joint="j1"/>', "line 6", "joint 'j2' mimics joint 'j1'"),
+        (
+            "revolute",
+            '<limit lower="1" upper="-1"/>',
+            "line 6, column 3",
+            "joint 'j2': <limit lower=1> is above upper=-1",
+        ),
+        ("continuous", '<mimic joint="j1"/>', "line 6, column 3", "joint 'j2' mimics joint 'j1'"),
         ("continuous", '<axis xyz="0 0 0"/>', "line 6, column 73", "joint 'j2': <axis xyz> is zero"),
         ("continuous", '<axis xyz="0 1"/>', "line 6, column 73", "<axis xyz='0 1'>: expected 3 finite numbers"),
         ("continuous", '<origin rpy="0 x 0"/>', "line 6, column 73", "<origin rpy='0 x 0'>: expected 3 finite"),
-        ("continuous", '<limit lower="nan" upper="1"/>', "line 6, column 73", "<limit lower='nan'>: expected 1 finite"),
+        ("continuous", '<limit lower="nan" upper="1"/>', "line 6, column 73", "<limit lower='nan'>: expected a finite"),
     ],
 )
 def test_joint_refusals(tmp_path, kind, extra, where, message):

@@ -246,6 +246,13 @@ def _joints(p: pathlib.Path, value: Any) -> dict[str, RigJoint]:
         ]
         if lim[0] is not None and lim[1] is not None and lim[0] > lim[1]:
             raise FileFormatError(p, where, f"min_deg {table['min_deg']} > max_deg {table['max_deg']}; swap them")
+        if lim[0] is not None and lim[1] is not None and lim[1] - lim[0] > 2.0 * math.pi + 1e-9:
+            raise FileFormatError(
+                p,
+                where,
+                f"min_deg {table['min_deg']} .. max_deg {table['max_deg']} spans "
+                f"{math.degrees(lim[1] - lim[0]):g}°, more than one turn; a revolute joint's range is at most 360°",
+            )
         out[str(nm)] = RigJoint(axis, lim[0], lim[1])
     return out
 

@@ -171,7 +171,29 @@ def load_rig(
             draft, src = read_draft(spec, root=root, tip=tip)
     else:
         draft, src = read_draft(spec, root=root, tip=tip)
-    return LoadedRig(complete_draft(draft, rf, spec), src)
+    loaded = LoadedRig(complete_draft(draft, rf, spec), src)
+    warn_if_posture_blind(loaded.rig, spec)
+    return loaded
+
+
+class PostureBlindWarning(UserWarning):
+    """The rig's posture term counts no joint: the solver cannot see the posture's shape."""
+
+
+def warn_if_posture_blind(rig: Rig, spec: str) -> None:
+    """Warn when the posture term (Algorithm 6) counts no joint of ``rig``: every joint a
+    twister, or every bend on a zero-length segment with no twister after it — then any
+    orientation solution scores posture 0, and a warp's shape is not kept
+    (docs/conventions.md §2, docs/urdf.md)."""
+    from ..error_function import counted_joints
+
+    if rig.n_joints > 1 and not counted_joints(rig.skeleton).any():
+        warnings.warn(
+            f"{spec}: the posture term counts no joint of this chain (twisters and zero-length "
+            "segments only), so the solver cannot keep the posture's shape: posture errors read 0",
+            PostureBlindWarning,
+            stacklevel=3,
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -359,6 +381,7 @@ __all__ = [
     "TARGET_SPACES",
     "URDF_SUFFIXES",
     "Library",
+    "PostureBlindWarning",
     "LoadedRig",
     "complete_draft",
     "is_urdf",
@@ -368,5 +391,6 @@ __all__ = [
     "read_draft",
     "read_targets_for",
     "resolve_symmetric_endpoint",
+    "warn_if_posture_blind",
     "solver_targets",
 ]

@@ -151,7 +151,7 @@ def _default_tip(tree: UrdfTree, root: str) -> str:
 
 
 def _limits(path: str, j: UrdfJoint, notes: list[str]) -> tuple[float, float]:
-    where = f"line {j.line}"
+    where = j.where
     if j.type == "continuous":
         return -math.pi, math.pi
     if math.isnan(j.lower):
@@ -222,7 +222,7 @@ def read_urdf(path: str | os.PathLike[str], *, root: str | None = None, tip: str
         if j.type in REFUSED_TYPES:
             raise FileFormatError(
                 p,
-                f"line {j.line}",
+                j.where,
                 f"joint {j.name!r} is {j.type}: erik's chain takes revolute, continuous and fixed joints only; "
                 "choose a chain without it (--root/--tip)",
             )
@@ -232,7 +232,7 @@ def read_urdf(path: str | os.PathLike[str], *, root: str | None = None, tip: str
         if j.mimic:
             raise FileFormatError(
                 p,
-                f"line {j.line}",
+                j.where,
                 f"joint {j.name!r} mimics joint {j.mimic!r}: erik moves every joint on its own; "
                 "choose a chain without it (--root/--tip)",
             )

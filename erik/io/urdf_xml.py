@@ -63,6 +63,7 @@ class UrdfJoint:
         upper: ``<limit upper>`` [rad] (NaN when the joint has no ``<limit>``).
         mimic: The joint it mimics (``<mimic joint>``), or "".
         line: The line of its ``<joint>`` tag (1-based).
+        column: The column of its ``<joint>`` tag (1-based).
     """
 
     name: str
@@ -76,6 +77,12 @@ class UrdfJoint:
     upper: float
     mimic: str
     line: int
+    column: int = 0
+
+    @property
+    def where(self) -> str:
+        """``line L, column C`` of its ``<joint>`` tag, for messages."""
+        return f"line {self.line}, column {self.column}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,7 +161,10 @@ def _numbers(path: str, lines: _Lines, el: ET.Element, attr: str, default: tuple
         values = []
     if len(values) != len(default) or not all(math.isfinite(v) for v in values):
         raise FileFormatError(
-            path, _where(lines, el), f"<{el.tag} {attr}={text!r}>: expected {len(default)} finite numbers"
+            path,
+            _where(lines, el),
+            f"<{el.tag} {attr}={text!r}>: expected "
+            + ("a finite number" if len(default) == 1 else f"{len(default)} finite numbers"),
         )
     return np.array(values, dtype=np.float64)
 
@@ -205,7 +215,7 @@ def _joint(path: str, lines: _Lines, el: ET.Element) -> UrdfJoint:
     for a in (rot, trans, axis):
         a.flags.writeable = False
     return UrdfJoint(
-        name, jtype, ends["parent"], ends["child"], rot, trans, axis, lower, upper, mimic_name, lines.of(el)[0]
+        name, jtype, ends["parent"], ends["child"], rot, trans, axis, lower, upper, mimic_name, *lines.of(el)
     )
 
 

@@ -100,5 +100,24 @@ def run_rig_init(
         tuple((nm, how) for nm, how, k in zip(draft.names, draft.axis_sources, known, strict=True) if k),
         tuple(nm for nm, k in zip(draft.names, known, strict=True) if not k),
         unset,
-        tuple(getattr(src, "notes", ()) or ()),
+        tuple(getattr(src, "notes", ()) or ())
+        + _blind_note(draft, skeleton, not any(k is False for k in known) and not unset),
     )
+
+
+def _blind_note(draft: object, skeleton: pathlib.Path, complete: bool) -> tuple[str, ...]:
+    """The note of ``erik.io.rig_loader.warn_if_posture_blind``, when the chain is complete
+    enough to tell (every axis and limit known: a URDF)."""
+    if not complete:
+        return ()
+    import warnings
+
+    from ..io.rig_loader import complete_draft, warn_if_posture_blind
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            warn_if_posture_blind(complete_draft(draft, None, str(skeleton)), str(skeleton))  # type: ignore[arg-type]
+        except ErikError:
+            return ()
+    return tuple(str(w.message) for w in caught)

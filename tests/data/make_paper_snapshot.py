@@ -7,6 +7,11 @@ still gives those results bit for bit. Run from the repository root:
 
     .venv/bin/python tests/data/make_paper_snapshot.py
 
+C-DH's entries were made again on 2026-12-15 with ``--only C-DH`` (the current code,
+``posture_refinement=False``), when the posture term began to count the twister after a
+zero-length bender (docs/conventions.md §2): C-DH's joint 3 has a zero-length segment, and
+its bend now counts in joint 4's segment. Every other entry is still 6ec9143's.
+
 Samples: every preset, 16 postures (uniform in 1.3 × the limits, so some lie outside)
 × 16 unit quaternions (seeded), through ``solve_batch``; and 8 single solves with a
 ``previous`` solution. Also two non-preset chains (tilted axes, symmetric limits).
@@ -46,9 +51,11 @@ def samples(sk: erik.Skeleton, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return P, T
 
 
-def collect(hp: erik.Hyperparameters | None = None) -> dict[str, np.ndarray]:
+def collect(hp: erik.Hyperparameters | None = None, only: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for i, (name, sk) in enumerate(rigs().items()):
+        if only and name not in only:
+            continue
         P, T = samples(sk, 100 + i)
         s = erik.Solver(sk, hp)
         b = s.solve_batch(P, T)
@@ -64,5 +71,13 @@ def collect(hp: erik.Hyperparameters | None = None) -> dict[str, np.ndarray]:
 
 
 if __name__ == "__main__":
-    np.savez_compressed(HERE / "paper_snapshot.npz", **collect())
+    import sys
+
+    if sys.argv[1:2] == ["--only"]:  # re-make some rigs' entries, keep the others as they are
+        names = tuple(sys.argv[2:])
+        kept = dict(np.load(HERE / "paper_snapshot.npz"))
+        kept.update(collect(erik.Hyperparameters(posture_refinement=False), only=names))
+        np.savez_compressed(HERE / "paper_snapshot.npz", **kept)
+    else:
+        np.savez_compressed(HERE / "paper_snapshot.npz", **collect())
     print("wrote", HERE / "paper_snapshot.npz")
