@@ -33,7 +33,7 @@ from ._erik_refine import MAX_ITER, SAME_BASIN, _directions, nullspace_refine, r
 from ._erik_refine_eval import fk_flat
 from ._jit import njit
 from .hyperparameters import KernelParams
-from .joint_model import nearest_turn, safe_angle, step_into
+from .joint_model import nearest_turn, posture_into, safe_angle, step_into
 from .rotations import Quat, qaa, qfrom_array, qmul, qrot
 
 #: The sign seeds run while the refined error is above this fraction of the threshold
@@ -100,7 +100,7 @@ def mirror_seed(chain: Chain, s: Scratch, k: int) -> bool:
     clamps back to ψ_k (ψ_k = 0, or −ψ_k outside the range on the same side)."""
     lo = chain.lim[k, 0]
     hi = chain.lim[k, 1]
-    a = safe_angle(lo, hi, s.posture[k], False)
+    a = posture_into(lo, hi, s.posture[k], False)
     # −ψ_k clamped, also on a range beyond ±π: its representative modulo 2π inside the
     # range (the same pose) was measured worse on random rigs (docs/erik-algorithm.md);
     # on a full turn every pose is inside, and step_into takes it
@@ -108,7 +108,7 @@ def mirror_seed(chain: Chain, s: Scratch, k: int) -> bool:
     if abs(m - a) < 1e-9:
         return False
     for j in range(s.th.shape[0]):
-        s.th[j] = safe_angle(chain.lim[j, 0], chain.lim[j, 1], s.posture[j], chain.jf[j, 0] == 1)
+        s.th[j] = posture_into(chain.lim[j, 0], chain.lim[j, 1], s.posture[j], chain.jf[j, 0] == 1)
     s.th[k] = m
     return True
 
@@ -204,7 +204,7 @@ def branch_seed(chain: Chain, s: Scratch, qt: Quat) -> None:
     "Branch seeds"). Leaves Θ in ``s.th`` with its frames current."""
     n = s.th.shape[0]
     for k in range(n):
-        s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
+        s.th[k] = posture_into(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     for _ in range(BRANCH_ITER):
         e = residual(qt, qfrom_array(s.Om, n - 1))  # e_w ≥ 0: the shorter way
@@ -265,7 +265,7 @@ def random_seed(chain: Chain, s: Scratch, base: float, i: int, keep_bends: bool)
         hi = chain.lim[k, 1]
         u = hash01(base + 1.618 * i, 0.731 * k + 0.1 * i, 0.0, 0.0, 0.0)
         if keep_bends and chain.jf[k, 0] == 0:
-            a = safe_angle(lo, hi, s.posture[k], False)
+            a = posture_into(lo, hi, s.posture[k], False)
             s.th[k] = a if u < 0.5 else step_into(lo, hi, -a)
         else:
             s.th[k] = lo + (hi - lo) * u
@@ -296,7 +296,7 @@ def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> f
     "Continuity"). Returns its combined error."""
     n = s.th.shape[0]
     for k in range(n):
-        s.th[k] = min(max(s.previous[k], chain.lim[k, 0]), chain.lim[k, 1])
+        s.th[k] = step_into(chain.lim[k, 0], chain.lim[k, 1], s.previous[k])  # a full turn: wrapped
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     refine(chain, prm, tau, s)
     e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
@@ -315,7 +315,7 @@ def _posture_seed(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_pr
     Ψ already faces gets Ψ back; the pipeline can end elsewhere on a rig with tilted axes
     (docs/erik-algorithm.md, "The posture seed")."""
     for k in range(s.th.shape[0]):
-        s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
+        s.th[k] = posture_into(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
     if e < s.state[0]:
@@ -379,7 +379,7 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
     # the posture clamped into the limits, then the CCD attempt (after the half-turns,
     # which on C make it redundant: docs/erik-algorithm.md)
     for k in range(n):
-        s.th[k] = safe_angle(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
+        s.th[k] = posture_into(chain.lim[k, 0], chain.lim[k, 1], s.posture[k], chain.jf[k, 0] == 1)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     ccd_attempt(chain, prm, tau, tdir, s)
     _refine_keep(chain, prm, tau, s, has_prev)

@@ -59,7 +59,8 @@ def posture_error_kernel(
 ) -> float:
     """Algorithm 6 with unit directions, divided by Λ_PostureNorm (Eq. 22).
 
-    For the i-th counted joint (not a twister, non-zero segment) the bend between the
+    For the i-th counted joint (``counted_joints``: not a twister, non-zero segment, or a
+    twister's segment right after a zero-length bender) the bend between the
     previous counted segment and this one, ``d = 1 − (1 + ŝ·û)/2``, is compared between
     solution and posture with weight α^i. The "previous" direction starts as the root's
     rest segment direction ``root_dir`` (3,). ``counted`` (n,) int64 marks the counted

@@ -34,7 +34,7 @@ class Hyperparameters:
         lalut_step: Sweep step of the LALUT [rad] (paper suggests π/180); π/360 halves the
             interpolation error at twice the (one-off) construction cost.
         seed: Seed of the non-convergence offset trick's disturbance and of the rescue's
-            random seeds, so that results are deterministic; 0 to 2**53.
+            random seeds, so that results are deterministic; 0 to 2**31 − 1.
         symmetric_endpoint, avoid_edges, nonconv_offset_trick, nonconv_ccd_trick: the
             four extensions of §3.9 (all on, as in the paper's evaluation).
         posture_refinement: Beyond the paper (docs/erik-algorithm.md, "Posture
@@ -167,13 +167,14 @@ _FLOATS = (
 )
 _INTS = ("max_iterations", "max_ccd_iterations", "seed")
 #: Largest accepted value of each integer: the iteration counts are bounded far above any
-#: use (each iteration costs microseconds); the seed reaches the kernels as a float64,
-#: which holds every integer up to 2**53 exactly (above it, two seeds would be one).
-_INT_HIGH = {"max_iterations": 10**6, "max_ccd_iterations": 10**6, "seed": 2**53}
+#: use (each iteration costs microseconds); the seed reaches the kernels' sine hash
+#: (``erik._erik_base.hash01``) added to terms of order 1 in a float64, which keeps
+#: distinct draws up to ≈ 10¹² and loses them near 10¹⁵: 2**31 − 1 leaves a wide margin.
+_INT_HIGH = {"max_iterations": 10**6, "max_ccd_iterations": 10**6, "seed": 2**31 - 1}
 _INT_WHY = {
     "max_iterations": "",
     "max_ccd_iterations": "",
-    "seed": " (the kernels take the seed as a float64, exact up to 2**53)",
+    "seed": " (the seed enters the kernels' float64 hash; larger ones would draw alike)",
 }
 _BOOLS = (
     "symmetric_endpoint",

@@ -32,8 +32,8 @@ def check_target(target_wxyz: ArrayLike, what: str = "target") -> FloatArray:
         q = np.asarray(target_wxyz, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise TargetError(f"{what}: not a quaternion (w, x, y, z): {target_wxyz!r}") from exc
-    if q.shape == (1, 4):  # one row of a (T, 4) array
-        q = q[0]
+    if q.shape in ((1, 4), (4, 1)):  # one row of a (T, 4) array, or a column vector
+        q = q.reshape(4)
     if q.ndim != 1:
         raise TargetError(f"{what}: one quaternion (w, x, y, z) of shape (4,), got shape {q.shape}")
     if q.shape != (4,):

@@ -214,8 +214,9 @@ def nearest_turn(lo: float, hi: float, theta: float) -> float:
     return best
 
 
-#: A range at least this close to 2π [rad] is a full turn: its two limits are one pose.
-FULL_TURN_TOL = 1e-9
+#: A range at least this close to 2π [rad] is a full turn: its two limits are one pose
+#: (10⁻⁴ rad, 0.006°: also a URDF's ±3.14159, 5.3 · 10⁻⁶ short of a turn).
+FULL_TURN_TOL = 1e-4
 
 
 @njit(inline="always")
@@ -235,12 +236,22 @@ def step_into(lo: float, hi: float, theta: float) -> float:
     bit for bit."""
     if hi - lo >= 2.0 * math.pi - FULL_TURN_TOL:
         two_pi = 2.0 * math.pi
-        theta = theta - two_pi * math.floor((theta - lo) / two_pi)
+        theta = lo + (theta - lo) % two_pi  # float %: in [0, 2π), no integer overflow
     if theta < lo:
         return lo
     if theta > hi:
         return hi
     return theta
+
+
+@njit(inline="always")
+def posture_into(lo: float, hi: float, theta: float, cycle: bool) -> float:
+    """A posture (or previous) angle θ [rad] into [lo, hi] for the refinement's seeds: on
+    a full turn by whole turns (``step_into``: every pose is inside, so Ψ's own pose is
+    kept, also an angle past ±π on a range of exactly [−π, π]); otherwise SafeAngle."""
+    if hi - lo >= 2.0 * math.pi - FULL_TURN_TOL:
+        return step_into(lo, hi, theta)
+    return safe_angle(lo, hi, theta, cycle)
 
 
 @njit
@@ -276,6 +287,7 @@ __all__ = [
     "latitude",
     "lalut_query",
     "nearest_turn",
+    "posture_into",
     "safe_angle",
     "step_into",
 ]

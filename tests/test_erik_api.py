@@ -98,6 +98,8 @@ def test_a_target_of_another_shape_is_refused_and_one_row_is_taken():
         s.solve(np.ma.array([1.0, 0, 0, 0], mask=[0, 1, 0, 0]), np.zeros(5))
     one = s.solve([1.0, 0, 0, 0], np.zeros(5))
     row = s.solve([[1.0, 0, 0, 0]], np.zeros(5))
+    column = s.solve([[1.0], [0], [0], [0]], np.zeros(5))
+    assert np.array_equal(np.asarray(one.angles), np.asarray(column.angles))
     unmasked = s.solve(np.ma.array([1.0, 0, 0, 0]), np.zeros(5))
     assert np.array_equal(np.asarray(one.angles), np.asarray(row.angles))
     assert np.array_equal(np.asarray(one.angles), np.asarray(unmasked.angles))
@@ -159,7 +161,7 @@ def test_status_tells_converged_stuck_and_max_iterations():
         ("threshold", float("nan")),
         ("max_iterations", 2**63),
         ("max_ccd_iterations", 10**6 + 1),
-        ("seed", 2**53 + 1),
+        ("seed", 2**31),
     ],
 )
 def test_hyperparameters_refuse_wrong_types(field, value):

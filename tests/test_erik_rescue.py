@@ -666,3 +666,21 @@ def test_on_the_iiwa_a_target_the_posture_faces_keeps_its_bends() -> None:
     tau = np.array([_fk(sk, p)[0] for p in psi])
     got = np.array(erik.Solver(sk).solve_pairs(psi, tau).angles)
     assert max(_combined(sk, g, t, p) for g, t, p in zip(got, tau, psi, strict=True)) < 1e-9
+
+
+def test_a_posture_past_pi_on_a_full_turn_is_its_own_pose() -> None:
+    """Two full-turn benders written as exactly [−π, π], Ψ's angles up to 0.8 rad past ±π
+    (the same pose as one inside, as a library angle of 190° on a URDF continuous joint):
+    τ = Ω(Ψ) must give error 0 — the seeds take Ψ by whole turns (posture_into), not
+    clamped to another pose (a review: 72 of 100 non-zero before, up to 0.0045)."""
+    axes = [(0, 0, 1), (1, 0.3, 0), (0, 0.3, 1), (1, 0, 0)]
+    segments = [(0, 1, 0), (0.3, 1, 0.2), (0.2, 0.5, 0), (0, 0.4, 0)]
+    limits = [(-math.pi, math.pi)] * 2 + [(-1.0, 1.0)] * 2
+    sk = _rig((axes, segments, limits), "past_pi")
+    rng = np.random.default_rng(3)
+    psi = rng.uniform(sk.lower, sk.upper, (100, 4))
+    psi[:, :2] = rng.uniform(math.pi - 0.8, math.pi + 0.8, (100, 2))
+    tau = np.array([_fk(sk, p)[0] for p in psi])
+    got = np.array(erik.Solver(sk).solve_pairs(psi, tau).angles)
+    assert np.all(got >= sk.lower) and np.all(got <= sk.upper)
+    assert max(_combined(sk, g, t, p) for g, t, p in zip(got, tau, psi, strict=True)) < 1e-9

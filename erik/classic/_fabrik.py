@@ -118,6 +118,19 @@ def forward_reach(pos: FloatArray, gp: Vec3, seglen: FloatArray, reach: float, P
         P[k, 2] = P[k + 1, 2] + L * dv[2] / dn
 
 
+@njit(inline="always")
+def plain_hinge(axes: FloatArray, segs: FloatArray, counted: IntArray, k: int) -> bool:
+    """Joint k is one of FABRIK's plain hinges: counted by the posture term and not
+    turning about its own segment (the posture term also counts a twister right after a
+    zero-length bender, docs/conventions.md §2; FABRIK treats that one as a twister)."""
+    if counted[k] == 0:
+        return False
+    a0, a1, a2 = axes[k, 0], axes[k, 1], axes[k, 2]
+    s0, s1, s2 = segs[k, 0], segs[k, 1], segs[k, 2]
+    dot = a0 * s0 + a1 * s1 + a2 * s2
+    return dot * dot < (1.0 - 1e-6) ** 2 * (a0 * a0 + a1 * a1 + a2 * a2) * (s0 * s0 + s1 * s1 + s2 * s2)
+
+
 @njit
 def backward_reach(
     axes: FloatArray,
@@ -149,7 +162,7 @@ def backward_reach(
         for m in range(k + 1, n + 1):
             # every other pass a hinge uses the next joint only (FABRIK's own rule),
             # so that the passes share no fixed point but the goal's
-            if it % 2 == 1 and counted[k] == 1 and m > k + 1:
+            if it % 2 == 1 and plain_hinge(axes, segs, counted, k) and m > k + 1:
                 break
             u = vproj_plane((pos[m, 0] - pos[k, 0], pos[m, 1] - pos[k, 1], pos[m, 2] - pos[k, 2]), a)
             v = vproj_plane((P[m, 0] - pos[k, 0], P[m, 1] - pos[k, 1], P[m, 2] - pos[k, 2]), a)
@@ -269,7 +282,7 @@ def fabrik_solve(
         forward_reach(pos, gp, seglen, reach, P)
         before = th.copy()
         backward_reach(axes, segs, lim, counted, it, P, th, bases, orients, pos)
-        if task == TASK_ORIENTATION and counted[n - 1] == 0:
+        if task == TASK_ORIENTATION and not plain_hinge(axes, segs, counted, n - 1):
             end_roll(axes, segs, lim, th, bases, orients, pos, gq, aim, sym)
         if max_change(th, before) < 1e-14:
             status = finish_stuck(

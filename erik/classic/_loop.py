@@ -10,8 +10,9 @@ combined error (Algorithms 4–6), in the single tasks the task's residual.
 
 Arrays shared by every solve (one skeleton, n joints): ``axes`` (n, 3) rotation axes
 RA_k and ``segs`` (n, 3) segments σ_k (``erik.Skeleton``); ``lim`` (n, 2) [min, max]
-[rad]; ``counted`` (n,) int64, 1 for a joint with a non-zero segment that is not a
-twister (the posture error's joints, and FABRIK's plain hinges); ``pmask`` (n,) the
+[rad]; ``counted`` (n,) int64, the posture error's joints (``erik.error_function.counted_joints``:
+a non-zero segment that is not a twister's, or a twister's right after a zero-length bender;
+FABRIK's plain hinges are the counted joints that are not twisters, ``_fabrik.plain_hinge``); ``pmask`` (n,) the
 diagonal of the posture Jacobian J₂ (§4.0.4: identity with the first and the last joint
 zeroed when they are twisters); ``root_dir`` (3,) and ``aim_arr`` (3,) the root's rest
 segment direction and the end-point's pointing axis (``erik.error_function``); ``fp`` /
