@@ -41,9 +41,10 @@ class Hyperparameters:
             refinement and rescue"): after the pipeline, a descent of the combined error
             along the orientation solutions (null-space steps with a Gauss–Newton
             correction, within the limits), then a certifying coordinate pass, so the
-            result is a local optimum of Eq. 19 at 1e-4 rad per joint. ``False`` is the
-            paper's algorithm exactly (today's results bit for bit): no refinement and
-            no rescue.
+            result is a local optimum of Eq. 19 at 1e-4 rad per joint; then the posture
+            itself (clamped) is scored and, when lower, refined from (a target the
+            posture already faces gives the posture back). ``False`` is the paper's
+            algorithm exactly (today's results bit for bit): no refinement and no rescue.
         rescue: Beyond the paper, only with ``posture_refinement``: more seeds, each
             refined, the best kept (docs/erik-algorithm.md, "Posture refinement and
             rescue"): while the refined result is above 0.125 × threshold, the sign
