@@ -219,9 +219,9 @@ def _plan(
         for k in range(n):
             if F[k, 3] == 0.0:
                 continue
-            d = F[k, 0] + eta * F[k, 2]
             if full_turn(lim[k, 0], lim[k, 1]):
                 continue  # no limit to stop at (step_into wraps)
+            d = F[k, 0] + eta * F[k, 2]
             if (d < 0.0 and th[k] <= lim[k, 0] + AT_LIMIT) or (d > 0.0 and th[k] >= lim[k, 1] - AT_LIMIT):
                 F[k, 3] = 0.0
                 changed = True

@@ -234,7 +234,7 @@ def step_into(lo: float, hi: float, theta: float) -> float:
     whose place depends only on where the user wrote the range (docs/any-rig.md, "Full
     turns and the posture seed"). A range short of a full turn clamps exactly as before,
     bit for bit."""
-    if hi - lo >= 2.0 * math.pi - FULL_TURN_TOL:
+    if full_turn(lo, hi):
         two_pi = 2.0 * math.pi
         theta = lo + (theta - lo) % two_pi  # float %: in [0, 2π), no integer overflow
     if theta < lo:
@@ -249,7 +249,7 @@ def posture_into(lo: float, hi: float, theta: float, cycle: bool) -> float:
     """A posture (or previous) angle θ [rad] into [lo, hi] for the refinement's seeds: on
     a full turn by whole turns (``step_into``: every pose is inside, so Ψ's own pose is
     kept, also an angle past ±π on a range of exactly [−π, π]); otherwise SafeAngle."""
-    if hi - lo >= 2.0 * math.pi - FULL_TURN_TOL:
+    if full_turn(lo, hi):
         return step_into(lo, hi, theta)
     return safe_angle(lo, hi, theta, cycle)
 

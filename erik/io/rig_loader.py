@@ -180,20 +180,26 @@ class PostureBlindWarning(UserWarning):
     """The rig's posture term counts no joint: the solver cannot see the posture's shape."""
 
 
-def warn_if_posture_blind(rig: Rig, spec: str) -> None:
-    """Warn when the posture term (Algorithm 6) counts no joint of ``rig``: every joint a
-    twister, or every bend on a zero-length segment with no twister after it — then any
-    orientation solution scores posture 0, and a warp's shape is not kept
-    (docs/conventions.md §2, docs/urdf.md)."""
+def posture_blind_message(rig: Rig, spec: str) -> str | None:
+    """The line saying that the posture term (Algorithm 6) counts no joint of ``rig`` —
+    every joint a twister, or every bend on a zero-length segment with no twister after
+    it: then any orientation solution scores posture 0, and a warp's shape is not kept
+    (docs/conventions.md §2, docs/urdf.md) — or None when it counts some."""
     from ..error_function import counted_joints
 
     if rig.n_joints > 1 and not counted_joints(rig.skeleton).any():
-        warnings.warn(
+        return (
             f"{spec}: the posture term counts no joint of this chain (twisters and zero-length "
-            "segments only), so the solver cannot keep the posture's shape: posture errors read 0",
-            PostureBlindWarning,
-            stacklevel=3,
+            "segments only), so the solver cannot keep the posture's shape: posture errors read 0"
         )
+    return None
+
+
+def warn_if_posture_blind(rig: Rig, spec: str) -> None:
+    """``posture_blind_message`` as a ``PostureBlindWarning``, when there is one."""
+    message = posture_blind_message(rig, spec)
+    if message is not None:
+        warnings.warn(message, PostureBlindWarning, stacklevel=3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -387,6 +393,7 @@ __all__ = [
     "is_urdf",
     "load_library",
     "look_at_aim",
+    "posture_blind_message",
     "load_rig",
     "read_draft",
     "read_targets_for",

@@ -106,18 +106,14 @@ def run_rig_init(
 
 
 def _blind_note(draft: object, skeleton: pathlib.Path, complete: bool) -> tuple[str, ...]:
-    """The note of ``erik.io.rig_loader.warn_if_posture_blind``, when the chain is complete
+    """``erik.io.rig_loader.posture_blind_message`` as a note, when the chain is complete
     enough to tell (every axis and limit known: a URDF)."""
     if not complete:
         return ()
-    import warnings
+    from ..io.rig_loader import complete_draft, posture_blind_message
 
-    from ..io.rig_loader import complete_draft, warn_if_posture_blind
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            warn_if_posture_blind(complete_draft(draft, None, str(skeleton)), str(skeleton))  # type: ignore[arg-type]
-        except ErikError:
-            return ()
-    return tuple(str(w.message) for w in caught)
+    try:
+        message = posture_blind_message(complete_draft(draft, None, str(skeleton)), str(skeleton))  # type: ignore[arg-type]
+    except ErikError:
+        return ()
+    return () if message is None else (message,)
