@@ -92,6 +92,20 @@ class Hyperparameters:
     continuity_tolerance: float = 1e-3
     rescue_fraction: float = 0.5
 
+    def __new__(cls, *args: Any, **kwargs: Any) -> Hyperparameters:
+        # Names are checked here, before the dataclass's __init__, so that an unknown or
+        # repeated one is a SolverError like every other bad value (and like replace's).
+        names = [f.name for f in fields(cls)]
+        if len(args) > len(names):
+            raise SolverError(f"Hyperparameters takes at most {len(names)} values by position, got {len(args)}")
+        unknown = sorted(set(kwargs) - set(names))
+        if unknown:
+            raise SolverError(f"unknown hyperparameter(s) {unknown}; known: {sorted(names)}")
+        twice = sorted(set(kwargs) & set(names[: len(args)]))
+        if twice:
+            raise SolverError(f"hyperparameter(s) {twice} given both by position and by name")
+        return super().__new__(cls)
+
     def __post_init__(self) -> None:
         for f in _FLOATS:
             v = getattr(self, f)
@@ -122,10 +136,6 @@ class Hyperparameters:
 
     def replace(self, **changes: Any) -> Hyperparameters:
         """A copy with some fields changed (unknown names raise SolverError)."""
-        known = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - known)
-        if unknown:
-            raise SolverError(f"unknown hyperparameter(s) {unknown}; known: {sorted(known)}")
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:

@@ -302,7 +302,8 @@ class MotionFilter:
         self._a = (v1 - v0) / dt
         self._v = v1
         self._x = x1
-        return x1.copy()
+        out: FloatArray = x1.copy()
+        return out
 
 
 def filter_trajectory(

@@ -249,3 +249,44 @@ def test_a_track_near_a_singular_pose_moves_in_small_steps():
     assert max(jumps) <= 20.0
     assert np.mean(warm) <= np.mean(cold) + 0.002
     assert max(w - c for w, c in zip(warm, cold, strict=True)) <= 0.01 + tol
+
+
+def _seam_rig():
+    """A bender, a full-turn twister ([−π, π]: its two limits are one pose), a bender and a
+    short end twister."""
+    J = erik.Joint
+    return erik.Skeleton(
+        (
+            J("b0", np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.3]), -1.5, 1.5),
+            J("t1", np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.1, 0.3]), -math.pi, math.pi),
+            J("b2", np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.3]), -1.5, 1.5),
+            J("t3", np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 0.1]), -0.5, 0.5),
+        )
+    )
+
+
+def test_a_target_dithering_across_a_full_turns_seam_does_not_flip_the_joint_by_a_turn():
+    """The solve wraps a full turn by whole turns, so the target's best pose crosses the
+    seam (θ_1 = π ≡ −π) freely. The angles are positions, though (a servo, an F-curve):
+    across the seam they jump by a turn. A target dithering 0.01 rad about the seam must
+    not make the tracked solution jump back and forth: the previous frame's side is kept
+    while staying costs little (our own FK: orientation within 0.02)."""
+    sk = _seam_rig()
+    s = erik.Solver(sk)
+    posture = np.array([0.2, 3.0, 0.5, 0.0])
+    prev = np.array([0.2, 3.1, 0.5, 0.0])
+    for i in range(40):
+        pose = posture.copy()
+        pose[1] = math.pi + (0.01 if i % 2 else -0.01)
+        tau, _ = _fk(sk, pose)
+        r = s.solve(tau, posture, previous=prev)
+        assert np.abs(r.angles - prev).max() < 0.1, (i, r.angles, prev)
+        assert np.all(sk.lower <= r.angles) and np.all(r.angles <= sk.upper)
+        q, _ = _fk(sk, r.angles)
+        assert _z(tau, q) <= 0.02
+        prev = r.angles
+    # a cold solve still takes the target's own pose, on either side of the seam
+    pose[1] = math.pi + 0.01
+    tau, _ = _fk(sk, pose)
+    q, _ = _fk(sk, s.solve(tau, posture).angles)
+    assert _z(tau, q) <= 1e-6

@@ -210,6 +210,14 @@ def test_bad_postures_and_batches():
         s.solve_batch(np.zeros((2, 5)), [[1, 0, 0, 0], [0, 0, 0, 0]])
     with pytest.raises(erik.SolverError, match="unknown hyperparameter"):
         Hyperparameters().replace(bogus=1)
+    # the constructor names the same error, not Python's TypeError
+    with pytest.raises(erik.SolverError, match=r"unknown hyperparameter\(s\) \['thresh'\]; known: \[.*'threshold'"):
+        Hyperparameters(thresh=0.04)
+    with pytest.raises(erik.SolverError, match="given both by position and by name"):
+        Hyperparameters(1.0, orientation_weight=1.0)
+    with pytest.raises(erik.SolverError, match="at most 18 values by position"):
+        Hyperparameters(*([1.0] * 19))
+    assert Hyperparameters(1.0, 0.3).posture_weight == 0.3
     with pytest.raises(erik.SolverError, match="max_iterations"):
         Hyperparameters(max_iterations=0)
 

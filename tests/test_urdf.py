@@ -287,6 +287,27 @@ def test_published_arm_range_beyond_one_turn_is_narrowed_with_a_note():
     assert not any("'joint_1'" in n for n in src.notes)
 
 
+@pytest.mark.parametrize(
+    "lower, upper, kept",
+    [
+        (0.0, 6.5, (0.0, 2.0 * math.pi)),  # about the middle it would be [0.108, 6.392]: 0 outside
+        (-6.5, 0.0, (-2.0 * math.pi, 0.0)),
+        (-7.0, 7.0, (-math.pi, math.pi)),  # the middle's turn already holds 0
+        (-1.0, 9.0, (0.0, 2.0 * math.pi)),  # the middle's turn moved down to reach 0
+        (1.0, 8.0, (4.5 - math.pi, 4.5 + math.pi)),  # 0 not in the range: about the middle
+    ],
+)
+def test_range_beyond_one_turn_keeps_a_turn_holding_the_urdf_zero(tmp_path, lower, upper, kept):
+    text = _ARM.format(type="revolute", extra=f'<axis xyz="1 0 0"/><limit lower="{lower}" upper="{upper}"/>')
+    src = read_urdf(_write(tmp_path, text))
+    lo, hi = src.draft.lower[1], src.draft.upper[1]
+    assert lo == pytest.approx(kept[0], abs=1e-12) and hi == pytest.approx(kept[1], abs=1e-12)
+    assert lower <= lo and hi <= upper and hi - lo == pytest.approx(2.0 * math.pi)
+    if lower <= 0.0 <= upper:
+        assert lo <= 0.0 <= hi
+    assert any("'j2'" in n and "more than one turn" in n for n in src.notes)
+
+
 # --- refusals: one line each, naming the file and the place -----------------------------------
 
 _ARM = """<?xml version="1.0"?>

@@ -8,7 +8,7 @@ limit and offset, only the end-point's aim is erik's convention.
 The mapping (docs/urdf.md, docs/conventions.md §7):
 
 - a **revolute** joint keeps its ``<limit lower upper>`` [rad] (required; a range of more
-  than one turn is narrowed to the full turn about its middle, with a note), a
+  than one turn is narrowed to one turn holding the URDF zero, with a note), a
   **continuous** joint spans a full turn [−π, π]; ``prismatic``, ``floating`` and
   ``planar`` joints, and joints that ``<mimic>`` another, are refused on the chain by name;
 - joint k's rest rotation ``R_k`` and translation ``t_k`` are its ``<origin>`` in the
@@ -165,15 +165,30 @@ def _limits(path: str, j: UrdfJoint, notes: list[str]) -> tuple[float, float]:
     if lo > hi:
         raise FileFormatError(path, where, f"joint {j.name!r}: <limit lower={lo:g}> is above upper={hi:g}")
     if hi - lo > 2.0 * math.pi:
-        mid = 0.5 * (lo + hi)
+        start = _turn_start(lo, hi)
         if hi - lo > 2.0 * math.pi + _ROUNDED_PI:
-            deg = [f"{math.degrees(v):.1f}°" for v in (lo, hi, mid - math.pi, mid + math.pi)]
+            deg = [f"{math.degrees(v):.1f}°" for v in (lo, hi, start, start + 2.0 * math.pi)]
             notes.append(
                 f"{path}: joint {j.name!r}: range [{deg[0]}, {deg[1]}] is more than one turn; "
                 f"erik uses the full turn [{deg[2]}, {deg[3]}]"
             )
-        lo, hi = mid - math.pi, mid + math.pi
+        lo, hi = start, start + 2.0 * math.pi
     return lo, hi
+
+
+def _turn_start(lo: float, hi: float) -> float:
+    """The lower end [rad] of the one turn erik keeps of a range ``[lo, hi]`` wider than a turn.
+
+    The turn about the range's middle, moved the least that makes it hold the URDF's zero
+    (the link frames' pose) when the range holds it: [0, 6.5] keeps [0, 2π], not
+    [0.108, 6.392]. Any turn inside the range reaches every orientation of the joint, so the
+    choice only decides which angles are written out (docs/urdf.md, "Limits beyond one turn").
+    """
+    start = 0.5 * (lo + hi) - math.pi
+    if lo <= 0.0 <= hi:
+        start = min(max(start, -2.0 * math.pi), 0.0)
+        start = min(max(start, lo), hi - 2.0 * math.pi)
+    return start
 
 
 def _compose(a: tuple[FloatArray, FloatArray], b: tuple[FloatArray, FloatArray]) -> tuple[FloatArray, FloatArray]:
