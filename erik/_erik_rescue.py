@@ -305,8 +305,10 @@ def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> f
             # has a near candidate to weigh against the far side (rule 4's FAR_GAIN; docs/
             # erik-algorithm.md, "Continuity", full turns)
             box[k, 0], box[k, 1] = lo + FULL_TURN_TOL, hi - FULL_TURN_TOL
-        th = step_into(lo, hi, s.previous[k])  # a previous past the limits: by whole turns
-        s.th[k] = min(max(th, box[k, 0]), box[k, 1])
+        th = s.previous[k]
+        if not lo <= th <= hi:
+            th = step_into(lo, hi, th)  # a previous past the limits: by whole turns
+        s.th[k] = min(max(th, box[k, 0]), box[k, 1])  # hi stays at hi, not lo + 0
     seamed = Chain(chain.geo, box, chain.jf, chain.flip, chain.aim, chain.root)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     refine(seamed, prm, tau, s)

@@ -285,6 +285,11 @@ def test_a_target_dithering_across_a_full_turns_seam_does_not_flip_the_joint_by_
         q, _ = _fk(sk, r.angles)
         assert _z(tau, q) <= 0.02
         prev = r.angles
+    # a previous solution exactly at the upper limit is on the upper side (hi, not lo + 0)
+    pose[1] = math.pi + 0.01
+    tau, _ = _fk(sk, pose)
+    at_hi = np.array([0.2, math.pi, 0.5, 0.0])
+    assert abs(s.solve(tau, posture, previous=at_hi).angles[1] - math.pi) < 0.1
     # a cold solve still takes the target's own pose, on either side of the seam
     pose[1] = math.pi + 0.01
     tau, _ = _fk(sk, pose)
