@@ -98,9 +98,15 @@ def posture(sk: erik.Skeleton, rng: np.random.Generator) -> np.ndarray:
     return p
 
 
-def jumps(angles: np.ndarray) -> np.ndarray:
-    """(F − 1,) max_k |Δθ_k| between consecutive frames [deg]."""
-    return np.degrees(np.abs(np.diff(angles, axis=0)).max(axis=1))
+def jumps(angles: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(F − 1,) max_k |Δθ_k| between consecutive frames [deg]; a full turn's (a range of
+    2π, within 1e-4) the short way round across its seam, as erik's continuity rule
+    measures it (written apart here: the two limits of a full turn are one pose)."""
+    d = np.abs(np.diff(angles, axis=0))
+    full = upper - lower >= 2 * math.pi - 1e-4
+    w = d % (2 * math.pi)
+    d = np.where(full, np.minimum(w, 2 * math.pi - w), d)
+    return np.degrees(d.max(axis=1))
 
 
 def forced(oracle: orc.Oracle, prev: np.ndarray, posture_: np.ndarray, target: np.ndarray, cold: float) -> bool:
@@ -109,8 +115,9 @@ def forced(oracle: orc.Oracle, prev: np.ndarray, posture_: np.ndarray, target: n
     r = oracle.rig
     geo, pd = oracle._problem(posture_, target)
     box = math.radians(JUMP)
-    lo = np.maximum(r.lower, prev - box)
-    hi = np.minimum(r.upper, prev + box)
+    full = r.upper - r.lower >= 2 * math.pi - 1e-4  # a full turn's box crosses its seam
+    lo = np.where(full, prev - box, np.maximum(r.lower, prev - box))
+    hi = np.where(full, prev + box, np.minimum(r.upper, prev + box))
     free = hi > lo
     x = np.clip(prev, lo, hi)
     if oracle.scipy and free.any():
@@ -147,12 +154,12 @@ def run_rig(name: str, sk: erik.Skeleton, hp: erik.Hyperparameters, tracks: list
         seconds += time.perf_counter() - t0
         ew = np.array([oracle.score(warm[f], P, T[f])[0] for f in range(len(T))])
         ec = np.array([oracle.score(cold.angles[f], P, T[f])[0] for f in range(len(T))])
-        j = jumps(warm)
+        j = jumps(warm, sk.lower, sk.upper)
         for f in np.nonzero(j > JUMP)[0] + 1:
             n_jump += 1
             n_forced += forced(oracle, warm[f - 1], P, T[f], ec[f])
         wj.append(j)
-        cj.append(jumps(cold.angles))
+        cj.append(jumps(cold.angles, sk.lower, sk.upper))
         we.append(ew)
         ce.append(ec)
     w, c = np.concatenate(wj), np.concatenate(cj)
@@ -190,8 +197,8 @@ def main() -> None:
         f"1 numba thread; load average {os.getloadavg()[0]:.2f} (shared 2-core machine)"
     )
     print(
-        f"jumps: max_k |Δθ_k| per frame [°]; forced: no solution within {JUMP}° of the last frame"
-        f" <= cold + {FORCE_SLACK}"
+        f"jumps: max_k |Δθ_k| per frame [°] (a full turn's the short way); forced: no solution within {JUMP}°"
+        f" of the last frame <= cold + {FORCE_SLACK}"
     )
     unforced_presets = 0
     for name in args.presets.split(","):

@@ -37,7 +37,7 @@ from ._jit import njit
 from ._types import FloatArray, IntArray
 from .error_function import orientation_error_kernel, posture_error_kernel
 from .hyperparameters import KernelParams
-from .joint_model import safe_angle
+from .joint_model import safe_angle, turn_distance
 from .kinematics import fk_from_kernel, fk_kernel
 from .rotations import Quat, Vec3, qaa, qconj, qdist, qfrom_array, qmul, qrot, twist_angle, vdot
 
@@ -285,17 +285,17 @@ def score_keep(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch) -> float:
 
 
 @njit
-def push_candidate(s: Scratch, src: FloatArray, e: float, eo: float, ep: float) -> None:
+def push_candidate(chain: Chain, s: Scratch, src: FloatArray, e: float, eo: float, ep: float) -> None:
     """Keep ``src`` (n,) [rad] with its errors (combined, orientation, posture) as a
     candidate of the continuity rule, with its distance max_k |src_k − previous_k| [rad]
-    (nothing when ``cand`` is full)."""
+    (a full turn's the short way round, ``turn_distance``; nothing when ``cand`` is full)."""
     c = int(s.state[ST_CANDIDATES])
     if c >= s.cand.shape[0]:
         return
     d = 0.0
     for k in range(src.shape[0]):
         s.cand[c, k] = src[k]
-        d = max(d, abs(src[k] - s.previous[k]))
+        d = max(d, turn_distance(chain.lim[k, 0], chain.lim[k, 1], src[k], s.previous[k]))
     s.cerr[c, 0] = e
     s.cerr[c, 1] = eo
     s.cerr[c, 2] = ep

@@ -7,7 +7,8 @@ the pipeline's best, the rescue's refined seeds) and ``continuity_select`` picks
 
 1. **Ties go to previous** (``_nearest``): of the candidates whose combined error is
    within ``prm.tie`` (``continuity_tolerance``) of the lowest — and within the threshold
-   when the lowest is — the one nearest ``previous`` (max_k |θ_k − previous_k|) wins.
+   when the lowest is — the one nearest ``previous`` (max_k |θ_k − previous_k|, a full
+   turn's the short way round across its seam: ``turn_distance``) wins.
 2. **A far jump must pay** (``_nearest``): when that winner lies more than ``FAR`` from
    ``previous`` while a candidate within ``FAR`` has a combined error within ``FAR_GAIN``
    of it (and within the threshold when the winner is), the rule is applied to the near
@@ -17,13 +18,13 @@ the pipeline's best, the rescue's refined seeds) and ``continuity_select`` picks
    flips where the chain allows them, Algorithm 10) joins the candidates; the rule again.
 4. **Small steps** (``_step_limited``): when the winner moves a joint by more than
    ``STEP`` while it lies within ``FAR``, the best solution inside the box
-   previous ± ``STEP`` (intersected with the limits) is sought — the winner clamped into
-   the box, refined there (``erik._erik_refine.refine`` on the box as limits) — and kept
-   when its combined error is within ``prm.tie`` of the winner's (within the threshold
-   when the winner is). Near a singular configuration (two axes nearly aligned) the
-   optimum can move by several times the target's own step while solutions a degree
-   behind it are worse by only ~1e-4: ties, by rule 1, that a discrete candidate list
-   does not contain.
+   previous ± ``STEP`` (intersected with the limits; a full turn's box crosses its
+   seam) is sought — the winner clamped into the box, refined there
+   (``erik._erik_refine.refine`` on the box as limits) — and kept when its combined
+   error is within ``prm.tie`` of the winner's (within the threshold when the winner
+   is). Near a singular configuration (two axes nearly aligned) the optimum can move by
+   several times the target's own step while solutions a degree behind it are worse by
+   only ~1e-4: ties, by rule 1, that a discrete candidate list does not contain.
 
 Data layout and bundles: ``erik._erik_base``.
 """
@@ -38,6 +39,7 @@ from ._erik_refine_eval import fk_flat
 from ._erik_rescue import half_turn
 from ._jit import njit
 from .hyperparameters import KernelParams
+from .joint_model import full_turn, step_into
 from .rotations import Quat
 
 #: A far jump [rad, any joint]: 20°.
@@ -101,17 +103,26 @@ def _step_limited(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, w: int
     n = s.th.shape[0]
     box = s.box
     for k in range(n):
-        box[k, 0] = max(chain.lim[k, 0], min(s.previous[k] - STEP, chain.lim[k, 1]))
-        box[k, 1] = min(chain.lim[k, 1], max(s.previous[k] + STEP, chain.lim[k, 0]))
-        s.th[k] = min(max(s.cand[w, k], box[k, 0]), box[k, 1])
+        lo, hi, p, th = chain.lim[k, 0], chain.lim[k, 1], s.previous[k], s.cand[w, k]
+        if full_turn(lo, hi):
+            # no limit to stop at: the box about previous as it is, the candidate's angle the
+            # short way round from previous (it is wrapped back into [lo, hi] below)
+            box[k, 0], box[k, 1] = p - STEP, p + STEP
+            th = p + ((th - p + math.pi) % (2.0 * math.pi) - math.pi)
+        else:
+            box[k, 0] = max(lo, min(p - STEP, hi))
+            box[k, 1] = min(hi, max(p + STEP, lo))
+        s.th[k] = min(max(th, box[k, 0]), box[k, 1])
     boxed = Chain(chain.geo, box, chain.jf, chain.flip, chain.aim, chain.root)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     refine(boxed, prm, tau, s)
+    for k in range(n):
+        s.th[k] = step_into(chain.lim[k, 0], chain.lim[k, 1], s.th[k])  # a full turn's: by whole turns
     e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
     c = int(s.state[ST_CANDIDATES])
     if e > _bound(prm, s.cerr[w, 0], prm.tie) or eo > s.cerr[w, 1] + STEP_ORIENTATION or c >= s.cand.shape[0]:
         return w
-    push_candidate(s, s.th, e, eo, ep)
+    push_candidate(chain, s, s.th, e, eo, ep)
     return c
 
 
@@ -129,7 +140,7 @@ def continuity_select(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) ->
             half_turn(chain, s, k)
             fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
             e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
-            push_candidate(s, s.th, e, eo, ep)
+            push_candidate(chain, s, s.th, e, eo, ep)
     w = _nearest(prm, s)
     if STEP < s.cerr[w, 3] <= FAR:
         w = _step_limited(chain, prm, s, tau, w)

@@ -33,7 +33,7 @@ from ._erik_refine import MAX_ITER, SAME_BASIN, _directions, nullspace_refine, r
 from ._erik_refine_eval import fk_flat
 from ._jit import njit
 from .hyperparameters import KernelParams
-from .joint_model import FULL_TURN_TOL, full_turn, nearest_turn, posture_into, safe_angle, step_into
+from .joint_model import nearest_turn, posture_into, safe_angle, step_into, turn_distance
 from .rotations import Quat, qaa, qfrom_array, qmul, qrot
 
 #: The sign seeds run while the refined error is above this fraction of the threshold
@@ -73,7 +73,7 @@ def _refine_keep(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_pre
     score_keep(chain, prm, tau, s)
     if has_prev:
         e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
-        push_candidate(s, s.th, e, eo, ep)
+        push_candidate(chain, s, s.th, e, eo, ep)
 
 
 @njit
@@ -250,7 +250,7 @@ def _branch_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_p
     score_keep(chain, prm, tau, s)
     if has_prev:
         e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
-        push_candidate(s, s.th, e, eo, ep)
+        push_candidate(chain, s, s.th, e, eo, ep)
 
 
 @njit
@@ -291,32 +291,19 @@ def _random_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_p
 
 @njit
 def refine_previous(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat) -> float:
-    """The continuity rule's seed: the previous solution clamped into the limits (a full
-    turn's seam taken as a stop), refined, kept if it is the best so far and as the first
-    candidate (docs/erik-algorithm.md, "Continuity"). Returns its combined error."""
+    """The continuity rule's seed: the previous solution clamped into the limits,
+    refined, kept if it is the best so far and as the first candidate (docs/erik-algorithm.md,
+    "Continuity"). Returns its combined error."""
     n = s.th.shape[0]
-    box = s.box
     for k in range(n):
-        lo, hi = chain.lim[k, 0], chain.lim[k, 1]
-        box[k, 0], box[k, 1] = lo, hi
-        if full_turn(lo, hi):
-            # the seam of a full turn is a stop for this candidate only: the previous frame's
-            # local optimum is followed on its side of the seam, so that the continuity rule
-            # has a near candidate to weigh against the far side (rule 4's FAR_GAIN; docs/
-            # erik-algorithm.md, "Continuity", full turns)
-            box[k, 0], box[k, 1] = lo + FULL_TURN_TOL, hi - FULL_TURN_TOL
-        th = s.previous[k]
-        if not lo <= th <= hi:
-            th = step_into(lo, hi, th)  # a previous past the limits: by whole turns
-        s.th[k] = min(max(th, box[k, 0]), box[k, 1])  # hi stays at hi, not lo + 0
-    seamed = Chain(chain.geo, box, chain.jf, chain.flip, chain.aim, chain.root)
+        s.th[k] = step_into(chain.lim[k, 0], chain.lim[k, 1], s.previous[k])  # a full turn: wrapped
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
-    refine(seamed, prm, tau, s)
+    refine(chain, prm, tau, s)
     e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
     if e <= s.state[0]:
         s.state[0], s.state[1], s.state[2] = e, eo, ep
         s.best[:] = s.th[:]
-    push_candidate(s, s.th, e, eo, ep)
+    push_candidate(chain, s, s.th, e, eo, ep)
     return e
 
 
@@ -349,14 +336,14 @@ def refine_and_rescue(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, ha
     if has_prev:
         e_pipe = s.state[0]
         s.pth[:] = s.best[:]
-        push_candidate(s, s.best, s.state[0], s.state[1], s.state[2])
+        push_candidate(chain, s, s.best, s.state[0], s.state[1], s.state[2])
         e_prev = s.cerr[0, 0]
         if e_prev <= e_pipe:
             s.state[0], s.state[1], s.state[2] = e_prev, s.cerr[0, 1], s.cerr[0, 2]
             s.best[:] = s.cand[0]
         far = 0.0
         for k in range(n):
-            far = max(far, abs(s.pth[k] - s.cand[0, k]))
+            far = max(far, turn_distance(chain.lim[k, 0], chain.lim[k, 1], s.pth[k], s.cand[0, k]))
         if far > SAME_BASIN:
             s.th[:] = s.pth[:]
             fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)

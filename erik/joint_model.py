@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit
-from ._types import FloatArray, IntArray
+from ._types import ArrayLike, FloatArray, IntArray
 from .hyperparameters import Hyperparameters
 from .rotations import Vec3, qaa, qrot, vdot
 from .skeleton import PARALLEL_TOL, Skeleton, effective_segment_directions, parent_directions
@@ -245,6 +245,31 @@ def step_into(lo: float, hi: float, theta: float) -> float:
 
 
 @njit(inline="always")
+def turn_distance(lo: float, hi: float, a: float, b: float) -> float:
+    """|a − b| [rad] between two angles of a joint with range [lo, hi]; on a full turn
+    (``full_turn``) the short way round, across the seam: its two limits are one pose, so
+    hi − ε and lo + ε are 2ε apart (the continuity rule's distances, docs/erik-algorithm.md,
+    "Continuity")."""
+    d = abs(a - b)
+    if full_turn(lo, hi):
+        two_pi = 2.0 * math.pi
+        d = d % two_pi
+        d = min(d, two_pi - d)
+    return d
+
+
+def joint_distance(lower: FloatArray, upper: FloatArray, a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """``turn_distance`` per joint over arrays: |a − b| [rad], shape of a − b (last axis n);
+    a full turn's the short way round, across its seam."""
+    d: FloatArray = np.abs(np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64))
+    full = np.asarray(upper) - np.asarray(lower) >= 2.0 * math.pi - FULL_TURN_TOL
+    if full.any():
+        w = d % (2.0 * math.pi)
+        d = np.where(full, np.minimum(w, 2.0 * math.pi - w), d)
+    return d
+
+
+@njit(inline="always")
 def posture_into(lo: float, hi: float, theta: float, cycle: bool) -> float:
     """A posture (or previous) angle θ [rad] into [lo, hi] for the refinement's seeds: on
     a full turn by whole turns (``step_into``: every pose is inside, so Ψ's own pose is
@@ -284,10 +309,12 @@ __all__ = [
     "JointModel",
     "build_joint_model",
     "full_turn",
+    "joint_distance",
     "latitude",
     "lalut_query",
     "nearest_turn",
     "posture_into",
     "safe_angle",
     "step_into",
+    "turn_distance",
 ]

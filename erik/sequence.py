@@ -29,6 +29,7 @@ import numpy as np
 from ._types import ArrayLike, FloatArray
 from .errors import ErikError
 from .interface import IKSolver
+from .joint_model import joint_distance
 from .look_at import solve_look_at
 from .motion_filter import FilterParams, MotionFilter, per_joint_params
 from .result import Result
@@ -228,7 +229,8 @@ class Stepper:
         # a writable float64 copy: the next frame's warm start (a read-only array would make
         # numba compile a second variant of the solver's entry point)
         sol = np.array(r.angles, dtype=np.float64)
-        jump = 0.0 if self._prev is None else float(np.abs(sol - self._prev).max())
+        sk = self._skeleton
+        jump = 0.0 if self._prev is None else float(joint_distance(sk.lower, sk.upper, sol, self._prev).max())
         self._prev = sol
         self._index = i + 1
         angles = np.array(sol)

@@ -67,7 +67,9 @@ class FrameResult:
         error, orientation_error, posture_error: Its errors (Eq. 19–21), as ``Result``.
         iterations, converged, status: As ``Result``.
         jump_rad: ``max_k |θ_k − θ_prev,k|`` [rad] against the previous frame's solution
-            (or the ``previous`` the stepper was reset with; 0 for a first frame without).
+            (or the ``previous`` the stepper was reset with; 0 for a first frame without);
+            a full turn's the short way round across its seam, as the continuity rule
+            measures it (``erik.joint_model.joint_distance``).
         result: The solver's ``Result`` itself (every field the solver reports).
         filtered: The filter's output [rad], shape (n,), or None without a filter.
         filtered_error, filtered_orientation_error, filtered_posture_error: The errors of
@@ -114,7 +116,7 @@ class SequenceResult:
         converged: shape (F,), bool (of the solutions, before any filter).
         status: Why each solve stopped, length F (``erik.result.STATUSES``).
         jump_rad: Per frame ``max_k |θ_f,k − θ_f−1,k|`` [rad], shape (F,) (frame 0: against
-            ``previous``, 0 without).
+            ``previous``, 0 without); a full turn's the short way round (``FrameResult``).
         results: The solver's ``Result`` per frame (every field the solver reports).
         filtered: The filter's output [rad], shape (F, n), or None without a filter.
         report: The filter report (deviation, filtered errors, warnings), or None.

@@ -265,33 +265,70 @@ def _seam_rig():
     )
 
 
-def test_a_target_dithering_across_a_full_turns_seam_does_not_flip_the_joint_by_a_turn():
-    """The solve wraps a full turn by whole turns, so the target's best pose crosses the
-    seam (θ_1 = π ≡ −π) freely. The angles are positions, though (a servo, an F-curve):
-    across the seam they jump by a turn. A target dithering 0.01 rad about the seam must
-    not make the tracked solution jump back and forth: the previous frame's side is kept
-    while staying costs little (our own FK: orientation within 0.02)."""
+def test_a_full_turn_tracks_across_its_seam():
+    """A full turn has no limit to stop at: a target whose own pose turns θ_1 through the
+    seam (π ≡ −π) by 0.01 rad per frame is followed there, the pose continuous (our own
+    FK: orientation ≤ 1e-5 on every frame), the written angle wrapping inside the limits
+    and ``jump_rad`` measured the short way round, as the continuity rule measures it."""
     sk = _seam_rig()
-    s = erik.Solver(sk)
-    posture = np.array([0.2, 3.0, 0.5, 0.0])
-    prev = np.array([0.2, 3.1, 0.5, 0.0])
-    for i in range(40):
+    posture = np.array([0.2, 2.9, 0.5, 0.0])
+    st = erik.Stepper(erik.Solver(sk))
+    crossed = False
+    for i in range(50):
         pose = posture.copy()
+        pose[1] = 2.9 + 0.01 * i
+        tau, _ = _fk(sk, pose)
+        fr = st.step(tau, posture)
+        q, _ = _fk(sk, fr.angles)
+        assert _z(tau, q) <= 1e-5, i
+        assert np.all(sk.lower <= fr.angles) and np.all(fr.angles <= sk.upper)
+        assert fr.jump_rad <= 0.05, (i, fr.jump_rad)
+        crossed |= bool(fr.angles[1] < 0.0)
+    assert crossed
+    # a target dithering 0.01 rad about the seam: the pose stays put (the short way)
+    prev = np.array([0.2, math.pi, 0.5, 0.0])  # exactly at the upper limit
+    s = erik.Solver(sk)
+    for i in range(20):
         pose[1] = math.pi + (0.01 if i % 2 else -0.01)
         tau, _ = _fk(sk, pose)
         r = s.solve(tau, posture, previous=prev)
-        assert np.abs(r.angles - prev).max() < 0.1, (i, r.angles, prev)
-        assert np.all(sk.lower <= r.angles) and np.all(r.angles <= sk.upper)
-        q, _ = _fk(sk, r.angles)
-        assert _z(tau, q) <= 0.02
+        d = np.abs(r.angles - prev)
+        d[1] = min(d[1] % (2 * math.pi), 2 * math.pi - d[1] % (2 * math.pi))
+        assert d.max() < 0.05, (i, r.angles, prev)
         prev = r.angles
-    # a previous solution exactly at the upper limit is on the upper side (hi, not lo + 0)
-    pose[1] = math.pi + 0.01
-    tau, _ = _fk(sk, pose)
-    at_hi = np.array([0.2, math.pi, 0.5, 0.0])
-    assert abs(s.solve(tau, posture, previous=at_hi).angles[1] - math.pi) < 0.1
-    # a cold solve still takes the target's own pose, on either side of the seam
-    pose[1] = math.pi + 0.01
-    tau, _ = _fk(sk, pose)
-    q, _ = _fk(sk, s.solve(tau, posture).angles)
-    assert _z(tau, q) <= 1e-6
+
+
+def _two_turn_rig(lo):
+    """A new user's rig: two tilted full turns written as [lo, lo + 2π] and two benders."""
+    J = erik.Joint
+    t = 2.0 * math.pi
+    return erik.Skeleton(
+        (
+            J("j0", np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.3, 0.0]), lo, lo + t),
+            J("j1", np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.5, 0.0]), -1.5, 1.5),
+            J("j2", np.array([0.0, 1.0, 0.2]), np.array([0.0, 0.4, 0.0]), lo, lo + t),
+            J("j3", np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.3, 0.0]), -1.5, 1.5),
+        )
+    )
+
+
+def test_where_a_full_turn_starts_does_not_change_tracking():
+    """The same joints written as [−π, π] or as [0, 2π] track a yaw sweep with
+    ``previous`` the same: equal poses (our FK) and equal errors frame by frame. (Taking
+    the seam as a stop for the previous frame's candidate made [−π, π] worse: mean 0.00405
+    against 0.00146 on this sweep, two branch jumps.)"""
+    posture = np.array([0.3, 0.6, 0.2, 0.4])
+    out = []
+    for lo in (-math.pi, 0.0):
+        sk = _two_turn_rig(lo)
+        s, prev, rows = erik.Solver(sk), None, []
+        for yaw in np.linspace(-2 * math.pi, 2 * math.pi, 181):
+            h, g = yaw / 2, 0.45
+            tau = _qmul(np.array([math.cos(h), 0.0, math.sin(h), 0.0]), np.array([math.cos(g), math.sin(g), 0.0, 0.0]))
+            r = s.solve(tau, np.array(posture), previous=prev)
+            q, _ = _fk(sk, r.angles)
+            rows.append((q, r.error))
+            prev = r.angles
+        out.append(rows)
+    for (qa, ea), (qb, eb) in zip(*out, strict=True):
+        assert min(np.abs(qa - qb).max(), np.abs(qa + qb).max()) <= 1e-6 and abs(ea - eb) <= 1e-6
