@@ -287,6 +287,17 @@ def test_published_arm_range_beyond_one_turn_is_narrowed_with_a_note():
     assert not any("'joint_1'" in n for n in src.notes)
 
 
+def test_attributes_urdf_allows_are_read(tmp_path):
+    """A continuous joint's <limit effort velocity>, <dynamics>, <safety_controller> and a
+    namespaced attribute (a tool's extension) are not typos."""
+    extra = (
+        '<axis xyz="0 1 0" drake:note="x"/><limit effort="1" velocity="2"/><dynamics damping="0.1"/>'
+        '<safety_controller soft_lower_limit="-1" soft_upper_limit="1" k_velocity="1"/>'
+    )
+    src = read_urdf(_write(tmp_path, _ARM.format(type="continuous", extra=extra)))
+    assert (src.draft.lower[1], src.draft.upper[1]) == (-math.pi, math.pi)
+
+
 @pytest.mark.parametrize(
     "lower, upper, kept",
     [
@@ -347,6 +358,22 @@ def _write(tmp_path, text, name="r.urdf"):
         ),
         ("continuous", '<mimic joint="j1"/>', "line 6, column 3", "joint 'j2' mimics joint 'j1'"),
         ("continuous", '<axis xyz="0 0 0"/>', "line 6, column 73", "joint 'j2': <axis xyz> is zero"),
+        # a typo'd attribute would silently take URDF's default (+X, a zero offset, 0 rad)
+        (
+            "continuous",
+            '<axis xzy="0 1 0"/>',
+            "line 6, column 73",
+            "<axis> has no attribute 'xzy' (URDF's <axis> takes xyz)",
+        ),
+        ("continuous", '<origin xzy="0 0 1"/>', "line 6, column 73", "<origin> has no attribute 'xzy'"),
+        ("revolute", '<limit lowr="-1" upper="1"/>', "line 6, column 71", "<limit> has no attribute 'lowr'"),
+        ("revolute", '<limit effort="1" velocity="1"/>', "line 6, column 71", "<limit> has neither lower= nor upper="),
+        (
+            "continuous",
+            '<axis xyz="0 1 0"/><axis xyz="1 0 0"/>',
+            "line 6, column 92",
+            "has a second <axis>; URDF takes one",
+        ),
         ("continuous", '<axis xyz="0 1"/>', "line 6, column 73", "<axis xyz='0 1'>: expected 3 finite numbers"),
         ("continuous", '<origin rpy="0 x 0"/>', "line 6, column 73", "<origin rpy='0 x 0'>: expected 3 finite"),
         ("continuous", '<limit lower="nan" upper="1"/>', "line 6, column 73", "<limit lower='nan'>: expected a finite"),

@@ -173,11 +173,45 @@ def _number(path: str, lines: _Lines, el: ET.Element, attr: str, default: float)
     return float(_numbers(path, lines, el, attr, (default,))[0])
 
 
+#: The attributes of each element of a ``<joint>`` that erik reads (URDF's joint
+#: specification); another one there is a typo that would silently take a default.
+_ATTRIBUTES = {
+    "joint": ("name", "type"),
+    "origin": ("xyz", "rpy"),
+    "parent": ("link",),
+    "child": ("link",),
+    "axis": ("xyz",),
+    "limit": ("lower", "upper", "effort", "velocity"),
+    "mimic": ("joint", "multiplier", "offset"),
+}
+
+
+def _check_attributes(path: str, lines: _Lines, el: ET.Element, name: str) -> None:
+    """Refuse an attribute the URDF element does not take (a namespaced one is kept), and a
+    second ``<origin>``, ``<axis>``, ``<limit>``, ``<parent>``, ``<child>`` or ``<mimic>``."""
+    for sub in [el, *el]:
+        known = _ATTRIBUTES.get(sub.tag)
+        if known is None:
+            continue
+        if sub is not el and len(el.findall(sub.tag)) > 1 and el.findall(sub.tag)[1] is sub:
+            raise FileFormatError(path, _where(lines, sub), f"joint {name!r} has a second <{sub.tag}>; URDF takes one")
+        for attr in sub.keys():
+            if attr not in known and ":" not in attr and not attr.startswith("{"):
+                raise FileFormatError(
+                    path,
+                    _where(lines, sub),
+                    f"joint {name!r}: <{sub.tag}> has no attribute {attr!r} (URDF's <{sub.tag}> takes "
+                    + ", ".join(known)
+                    + ")",
+                )
+
+
 def _joint(path: str, lines: _Lines, el: ET.Element) -> UrdfJoint:
     where = _where(lines, el)
     name = el.get("name")
     if not name:
         raise FileFormatError(path, where, "<joint> without a name")
+    _check_attributes(path, lines, el, name)
     jtype = el.get("type", "")
     if jtype not in _TYPES:
         raise FileFormatError(
@@ -207,6 +241,13 @@ def _joint(path: str, lines: _Lines, el: ET.Element) -> UrdfJoint:
     lower = upper = math.nan
     limit = el.find("limit")
     if limit is not None:
+        if jtype == "revolute" and limit.get("lower") is None and limit.get("upper") is None:
+            raise FileFormatError(
+                path,
+                _where(lines, limit),
+                f"revolute joint {name!r}: <limit> has neither lower= nor upper= [rad]; URDF's default 0 for "
+                "both would lock it (add them, or make the joint fixed or continuous)",
+            )
         # URDF: lower and upper default to 0 (urdfdom's reading of the specification).
         lower = _number(path, lines, limit, "lower", 0.0)
         upper = _number(path, lines, limit, "upper", 0.0)
