@@ -130,6 +130,30 @@ def test_rig_init_default_path_next_to_the_skeleton(tmp_path, capsys):
     assert tomllib.loads((tmp_path / "robot.rig.toml").read_text())["skeleton"] == "robot.urdf"
 
 
+def test_a_rig_file_widening_the_urdfs_limits_is_warned_about(tmp_path, capsys):
+    """The rig file is what erik solves, writes and streams within: a limit there past the
+    URDF's own (a typo, a copied file) is said on every load; one inside it is not."""
+    rig = tmp_path / "arm.rig.toml"
+    assert run("rig", "init", URDF, "-o", rig) == 0
+    text = rig.read_text()
+    wide = tmp_path / "wide.rig.toml"
+    wide.write_text(text.replace("max_deg = 120.32113697747289", "max_deg = 150.0", 1))
+    narrow = tmp_path / "narrow.rig.toml"
+    narrow.write_text(text.replace("max_deg = 120.32113697747289", "max_deg = 90.0", 1))
+    capsys.readouterr()
+    lib = tmp_path / "p.csv"
+    lib.write_text("name," + ",".join(f"{j}_deg" for j in URDF_JOINTS) + "\nrest,10,20,30,40,50\n")
+    targets = ASSETS / "targets" / "sphere.csv"
+    assert run("warp", lib, "--skeleton", URDF, "--rig", wide, "-t", targets, "--csv", tmp_path / "o.csv", "-q") == 0
+    err = capsys.readouterr().err
+    assert "wide.rig.toml: joint 'lift': limits [-22.9°, 150.0°] go past " in err, err
+    assert "tilted_arm.urdf's [-22.9°, 120.3°]; erik solves, writes and streams within the rig file's" in err
+    rows = list(csv.DictReader(open(tmp_path / "o.csv")))
+    assert max(math.degrees(float(r["lift_rad"])) for r in rows) <= 150.0
+    assert run("warp", lib, "--skeleton", URDF, "--rig", narrow, "-t", targets, "--csv", tmp_path / "n.csv", "-q") == 0
+    assert "go past" not in capsys.readouterr().err
+
+
 # -- the Blender arm: rig init → warp → Blender's importer -------------------------------
 
 

@@ -12,6 +12,7 @@ spaces that the jobs apply to a loaded rig live here too.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import pathlib
 import warnings
@@ -173,11 +174,40 @@ def load_rig(
         draft, src = read_draft(spec, root=root, tip=tip)
     loaded = LoadedRig(complete_draft(draft, rf, spec), src)
     warn_if_posture_blind(loaded.rig, spec)
+    if rf is not None:
+        for message in wider_limits_messages(draft, loaded.rig, rf.path, spec):
+            warnings.warn(message, RigLimitsWarning, stacklevel=2)
     return loaded
 
 
 class PostureBlindWarning(UserWarning):
     """The rig's posture term counts no joint: the solver cannot see the posture's shape."""
+
+
+class RigLimitsWarning(UserWarning):
+    """A rig file gives a joint limits beyond the ones its skeleton file states."""
+
+
+def wider_limits_messages(draft: RigDraft, rig: Rig, rig_path: str, spec: str) -> list[str]:
+    """One line per joint whose rig-file limits go past the skeleton file's own (a URDF's
+    ``<limit>``): erik solves, writes and streams within the rig file's, so a typo or an
+    old value there would reach the robot. A joint the skeleton gives a full turn (a
+    ``continuous`` joint) can be written over any turn, and is not reported."""
+    from ..joint_model import full_turn
+
+    out = []
+    for k, nm in enumerate(draft.names):
+        lo, hi = float(draft.lower[k]), float(draft.upper[k])
+        if not (math.isfinite(lo) and math.isfinite(hi)) or full_turn(lo, hi):
+            continue
+        rlo, rhi = float(rig.lower[k]), float(rig.upper[k])
+        if rlo < lo - 1e-9 or rhi > hi + 1e-9:
+            out.append(
+                f"{rig_path}: joint {nm!r}: limits [{math.degrees(rlo):.1f}°, {math.degrees(rhi):.1f}°] go past "
+                f"{spec}'s [{math.degrees(lo):.1f}°, {math.degrees(hi):.1f}°]; erik solves, writes and streams "
+                "within the rig file's (narrow them unless the robot allows more)"
+            )
+    return out
 
 
 def posture_blind_message(rig: Rig, spec: str) -> str | None:
@@ -388,12 +418,14 @@ __all__ = [
     "URDF_SUFFIXES",
     "Library",
     "PostureBlindWarning",
+    "RigLimitsWarning",
     "LoadedRig",
     "complete_draft",
     "is_urdf",
     "load_library",
     "look_at_aim",
     "posture_blind_message",
+    "wider_limits_messages",
     "load_rig",
     "read_draft",
     "read_targets_for",
