@@ -31,6 +31,21 @@ from ._options import compile_notice
 _COMPILING = ("demo", "evaluate")
 
 
+def _message(exc: BaseException) -> str:
+    """The error's one line; an operating-system error as ``FILE: what`` (``missing.urdf: no
+    such file``), the way the readers word theirs, rather than ``[Errno 2] No such file or
+    directory: 'missing.urdf'``."""
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        what = exc.strerror[0].lower() + exc.strerror[1:]
+        if isinstance(exc, FileNotFoundError):
+            what = "no such file"
+        elif isinstance(exc, IsADirectoryError):
+            what = "is a directory, not a file"
+        target = f" -> {exc.filename2}" if exc.filename2 is not None else ""
+        return f"{exc.filename}{target}: {what}"
+    return str(exc)
+
+
 class _Group(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         try:
@@ -40,7 +55,7 @@ class _Group(click.Group):
         except (ErikError, OSError, ValueError) as exc:
             if ctx.obj and ctx.obj.get("debug"):
                 raise
-            click.echo(f"erik: error: {exc}", err=True)
+            click.echo(f"erik: error: {_message(exc)}", err=True)
             ctx.exit(2)
         except Terminated as exc:  # before KeyboardInterrupt, its base class
             if ctx.obj and ctx.obj.get("debug"):

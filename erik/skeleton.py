@@ -59,7 +59,10 @@ class Joint:
             construction (must be finite and non-zero).
         segment: Vector from this joint to the next one (or to the Superpoint for the
             end-point), shape (3,), in this joint's rotated frame [length unit of the
-            rig]. May be zero-length (robot wrists).
+            rig]. May be zero-length (robot wrists). A joint whose axis is parallel to
+            its segment (``|axis · segment| > 1 − PARALLEL_TOL`` for unit vectors: within
+            ≈ 0.08°) is a twister, and the posture term does not count its bend;
+            otherwise a bender (docs/conventions.md §1–2).
         min_angle: Lower limit [rad].
         max_angle: Upper limit [rad], ``min_angle <= max_angle``.
     """
@@ -93,7 +96,11 @@ class Joint:
         if lo > hi:
             raise SkeletonError(f"joint {self.name!r}: min angle {lo} > max angle {hi}")
         if hi - lo > 2 * math.pi + 1e-9:
-            raise SkeletonError(f"joint {self.name!r}: range [{lo}, {hi}] exceeds 2π")
+            raise SkeletonError(
+                f"joint {self.name!r}: range [{lo!r}, {hi!r}] [rad] is {hi - lo - 2 * math.pi:.3g} rad more than a "
+                f"full turn (2π); a joint spans at most one: for a full turn give [lo, lo + 2π], "
+                f"e.g. [-math.pi, math.pi] (every orientation of the joint is in it)"
+            )
         object.__setattr__(self, "axis", axis)
         object.__setattr__(self, "segment", seg)
         object.__setattr__(self, "min_angle", lo)

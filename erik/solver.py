@@ -144,9 +144,14 @@ class Solver:
             previous: Optional previous solution [rad], shape (n_joints,), e.g. the last
                 frame's. With ``posture_refinement`` (the default) the continuity rule
                 applies (docs/erik-algorithm.md, "Continuity"): it is refined first, and
-                of the solutions within ``continuity_tolerance`` of the best the one
-                nearest it wins. In paper mode it is the paper's warm start (scored
-                first, kept if nothing better is found).
+                when that is within the rescue's level (``rescue_fraction ×
+                threshold``, 0.02 by default) it is kept without a cold search — so a
+                ``previous`` far from this target's optimum can cost up to that much
+                error where a solve without it would find less; otherwise, of the
+                solutions within ``continuity_tolerance`` of the best the one nearest it
+                wins, a jump of more than 20° only for a gain of more than 0.01. Pass the
+                last frame's answer, not an unrelated pose. In paper mode it is the
+                paper's warm start (scored first, kept if nothing better is found).
         Returns:
             Result; ``angles`` lie inside every joint's limits.
         Raises:

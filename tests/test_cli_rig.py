@@ -130,6 +130,35 @@ def test_rig_init_default_path_next_to_the_skeleton(tmp_path, capsys):
     assert tomllib.loads((tmp_path / "robot.rig.toml").read_text())["skeleton"] == "robot.urdf"
 
 
+def test_rig_init_notes_a_zero_end_segment(tmp_path, capsys):
+    """The tip link on the last joint's origin (ABB's tool0): the template's end segment is
+    zero, and rig init says how to give the tool's length; the tilted arm's tool is not."""
+    urdf = tmp_path / "flat.urdf"
+    urdf.write_text(
+        '<robot name="f"><link name="a"/><link name="b"/><link name="c"/>'
+        '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.3"/>'
+        '<axis xyz="0 1 0"/><limit lower="-1" upper="1"/></joint>'
+        '<joint name="j2" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0 0 0.3"/>'
+        '<axis xyz="1 0 0"/><limit lower="-1" upper="1"/></joint></robot>'
+    )
+    assert run("rig", "init", urdf, "-o", tmp_path / "f.rig.toml") == 0
+    out = capsys.readouterr().out
+    assert "the tip sits on the origin of joint 'j2', so the end segment is zero" in out
+    assert tomllib.loads((tmp_path / "f.rig.toml").read_text())["end_segment"] == [0.0, 0.0, 0.0]
+    assert run("rig", "init", URDF, "-o", tmp_path / "arm.rig.toml") == 0
+    assert "end segment is zero" not in capsys.readouterr().out
+
+
+def test_a_missing_skeleton_is_one_line_naming_it(tmp_path, capsys):
+    missing = tmp_path / "missing.urdf"
+    assert run("rig", "init", missing) == 2
+    assert _err_line(capsys) == f"erik: error: {missing}: no such file"
+    lib = tmp_path / "p.csv"
+    lib.write_text("name,j0_deg\nrest,0\n")
+    assert run("warp", lib, "--skeleton", missing, "-t", YAW, "--csv", tmp_path / "o.csv") == 2
+    assert _err_line(capsys) == f"erik: error: {missing}: no such file"
+
+
 def test_a_rig_file_widening_the_urdfs_limits_is_warned_about(tmp_path, capsys):
     """The rig file is what erik solves, writes and streams within: a limit there past the
     URDF's own (a typo, a copied file) is said on every load; one inside it is not."""

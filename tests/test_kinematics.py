@@ -76,7 +76,10 @@ def test_presets_match_table5():
             dict(name="j", axis=(0, 1, 0), segment=(0, 1, 0), min_angle=1, max_angle=0),
             "'j': min angle 1.0 > max angle 0.0",
         ),
-        (dict(name="j", axis=(0, 1, 0), segment=(0, 1, 0), min_angle=-4, max_angle=4), "exceeds 2π"),
+        (
+            dict(name="j", axis=(0, 1, 0), segment=(0, 1, 0), min_angle=-4, max_angle=4),
+            r"1.72 rad more than a full turn \(2π\); a joint spans at most one",
+        ),
         (dict(name="", axis=(0, 1, 0), segment=(0, 1, 0)), "non-empty string"),
     ],
 )

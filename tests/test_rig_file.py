@@ -6,6 +6,7 @@ expected rigs are checked with a forward kinematics written here, apart from eri
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pathlib
 import tomllib
@@ -273,3 +274,25 @@ def test_solver_targets_skeleton_and_world_space() -> None:
     with pytest.raises(ErikError) as exc:
         solver_targets(rig, world[None], "scene")
     assert "--target-space must be skeleton or world" in _one_line(exc)
+
+
+def test_a_template_shows_no_rounding_noise_and_keeps_limits_exact(tmp_path: pathlib.Path) -> None:
+    """A URDF's composed transforms leave ~1e-12 where the file wrote 0 (a KUKA KR16's tool:
+    end_segment [7.7e-13, 0, 0.158]); the template writes 0 there and a coordinate axis by
+    its letter. Limits are written so that they read back as the very same radians: the
+    shortest such decimal in degrees (−155.0 for radians(−155)), else every digit
+    (−2.70526034059 rad is not −155°: that would be 1.2e-12 rad past the URDF's)."""
+    draft = dataclasses.replace(
+        _draft([[1.0, 0.0, 0.0], [-4.9e-12, 0.0, -1.0], [0.0, 0.0, -1.0]], end=[7.7e-13, 0.0, 0.158]),
+        lower=np.array([math.radians(-155.0), -2.70526034059, -1.0]),
+        upper=np.array([1.0, 0.610865238198, 1.0]),
+    )
+    path = write_rig_template(tmp_path / "t.toml", draft, skeleton_path="arm.usda")
+    data = tomllib.loads(path.read_text())
+    assert data["end_segment"] == [0.0, 0.0, 0.158]
+    assert data["joints"]["Bone.001"]["axis"] == "-Z"
+    assert data["joints"]["Bone"]["min_deg"] == -155.0
+    for k, nm in enumerate(draft.names):
+        for side, want in (("min", draft.lower[k]), ("max", draft.upper[k])):
+            back = math.radians(data["joints"][nm][f"{side}_deg"])
+            assert back == want or (want < back if side == "min" else back < want) and abs(back - want) < 1e-15

@@ -74,6 +74,33 @@ def _vec(v: FloatArray) -> str:
     return "[" + ", ".join(_num(x) for x in v) + "]"
 
 
+def _degrees_text(rad: float, side: str) -> str:
+    """A limit [rad] in degrees for a template a person edits, read back by the rig file as
+    the very same radians where a decimal does that: the shortest such (radians(−155) →
+    ``-155.0``, not ``-154.99999999993065``); else the one nearest inside the limit (``side``
+    "min" or "max"), never past it."""
+    deg = math.degrees(rad)
+    inside = []
+    for d in [deg, *(math.nextafter(deg, t) for t in (-math.inf, math.inf))]:
+        for digits in range(1, 18):
+            value = float(f"{d:.{digits}g}")
+            back = math.radians(value)
+            if back == rad:
+                return _num(value)
+            if (back > rad) if side == "min" else (back < rad):
+                inside.append((abs(back - rad), digits, value))
+    return _num(min(inside)[2])
+
+
+def _tidy_vec(v: FloatArray) -> FloatArray:
+    """A component below 1e-9 of the largest set to 0: the 7.7e-13 a URDF's composed origins
+    leave where the file wrote 0 (a change of ≤ 1e-9 of the vector's length; the limits are
+    written exactly, ``_degrees_text``)."""
+    u = np.asarray(v, dtype=np.float64)
+    big = float(np.abs(u).max()) if u.size else 0.0
+    return np.where(np.abs(u) <= 1e-9 * big, 0.0, u)
+
+
 def axis_text(a: FloatArray) -> str:
     """``"X"``, ``"-Z"`` … for a coordinate axis (unit, within 1e-12), else ``[x, y, z]``."""
     u = np.asarray(a, dtype=np.float64)
@@ -195,7 +222,7 @@ def write_rig_template(
         root if root is not None else (None if draft.zero_rule == "urdf" else draft.names[0]),
         tip if tip is not None else (None if draft.zero_rule == "urdf" else draft.names[-1]),
         draft.zero_rule,
-        _vec(end),
+        _vec(_tidy_vec(end)),
         note,
         draft.aim_axis,
         draft.symmetric_endpoint if draft.symmetric_endpoint is not None else False,
@@ -206,7 +233,7 @@ def write_rig_template(
         how = AXIS_HOW.get(draft.axis_sources[k], draft.axis_sources[k]) if known else ""
         lines += ["", f"[{'joints.' + toml_key(nm)}]"]
         if known:
-            lines += [f"# axis: {how}", f"axis = {axis_text(a)}"]
+            lines += [f"# axis: {how}", f"axis = {axis_text(_tidy_vec(a))}"]
         else:
             lines += [
                 "# axis: BLANK: could not be guessed (the animation turns this joint about more than one axis,",
@@ -215,7 +242,7 @@ def write_rig_template(
             ]
         for side, v in (("min", draft.lower[k]), ("max", draft.upper[k])):
             if math.isfinite(float(v)):
-                lines.append(f"{side}_deg = {_num(math.degrees(float(v)))}")
+                lines.append(f"{side}_deg = {_degrees_text(float(v), side)}")
             else:
                 lim = -TEMPLATE_LIMIT_DEG if side == "min" else TEMPLATE_LIMIT_DEG
                 lines.append(f"{side}_deg = {_num(lim)}  # set your limits")
@@ -257,7 +284,7 @@ def write_rig_file(
             "",
             f"[{'joints.' + toml_key(nm)}]",
             f"axis = {axis_text(rig.local_axes[k])}",
-            f"min_deg = {_num(math.degrees(float(rig.lower[k])))}",
-            f"max_deg = {_num(math.degrees(float(rig.upper[k])))}",
+            f"min_deg = {_degrees_text(float(rig.lower[k]), 'min')}",
+            f"max_deg = {_degrees_text(float(rig.upper[k]), 'max')}",
         ]
     return _write(path, lines)

@@ -101,7 +101,23 @@ def run_rig_init(
         tuple(nm for nm, k in zip(draft.names, known, strict=True) if not k),
         unset,
         tuple(getattr(src, "notes", ()) or ())
-        + _blind_note(draft, skeleton, not any(k is False for k in known) and not unset),
+        + _blind_note(draft, skeleton, not any(k is False for k in known) and not unset)
+        + _zero_end_note(draft, skeleton),
+    )
+
+
+def _zero_end_note(draft: object, skeleton: pathlib.Path) -> tuple[str, ...]:
+    """A note when the skeleton gives a zero end segment (a URDF whose tip link sits on
+    the last joint's origin): the posture term cannot see the last joint's direction
+    (docs/urdf.md, "The end-point is the tip link's frame")."""
+    end = getattr(draft, "end_segment", None)
+    if end is None or float(np.linalg.norm(end)) > 1e-12:
+        return ()
+    names = getattr(draft, "names", ("?",))
+    return (
+        f"{skeleton}: the tip sits on the origin of joint {names[-1]!r}, so the end segment is zero and the "
+        "posture term cannot see that joint's direction; give the tool's length in the rig file "
+        "(end_segment = [0.0, 0.0, 0.1] is 0.1 m along the tip's +Z)",
     )
 
 
