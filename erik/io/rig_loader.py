@@ -175,7 +175,7 @@ def load_rig(
     loaded = LoadedRig(complete_draft(draft, rf, spec), src)
     warn_if_posture_blind(loaded.rig, spec)
     if rf is not None:
-        for message in wider_limits_messages(draft, loaded.rig, rf.path, spec):
+        for message in wider_limits_messages(draft, loaded.rig, str(rf.path), spec):
             warnings.warn(message, RigLimitsWarning, stacklevel=2)
     return loaded
 
