@@ -10,7 +10,13 @@ still gives those results bit for bit. Run from the repository root:
 C-DH's entries were made again on 2026-12-15 with ``--only C-DH`` (the current code,
 ``posture_refinement=False``), when the posture term began to count the twister after a
 zero-length bender (docs/conventions.md §2): C-DH's joint 3 has a zero-length segment, and
-its bend now counts in joint 4's segment. Every other entry is still 6ec9143's.
+its bend now counts in joint 4's segment. Every other entry is 6ec9143's.
+
+On 2026-12-24 the machine changed (an AMD Zen 5, ``znver5``, numba 0.68.1), and the old
+snapshot no longer matched bit for bit: the code of 6ec9143 itself differed from it by up
+to 6.6e-10 rad (numba compiles for the host CPU). So the whole file was made again, with
+6ec9143's code on this machine (``PYTHONPATH=<a worktree of 6ec9143>``, this script), then
+``--only C-DH`` with the current code, and it now records the CPU and numba (``machine``).
 
 Samples: every preset, 16 postures (uniform in 1.3 × the limits, so some lie outside)
 × 16 unit quaternions (seeded), through ``solve_batch``; and 8 single solves with a
@@ -70,14 +76,26 @@ def collect(hp: erik.Hyperparameters | None = None, only: tuple[str, ...] = ()) 
     return out
 
 
+def machine() -> dict[str, np.ndarray]:
+    """Where the bits were made: numba compiles for the host CPU (its FMA and vector
+    instructions change the last bits), so tests/test_erik_paper_mode.py compares bit for
+    bit only on the CPU and numba that made the snapshot, and to 1e-8 elsewhere."""
+    import llvmlite.binding as llvm
+    import numba
+
+    return {"meta/cpu": np.array(llvm.get_host_cpu_name()), "meta/numba": np.array(numba.__version__)}
+
+
 if __name__ == "__main__":
     import sys
 
     if sys.argv[1:2] == ["--only"]:  # re-make some rigs' entries, keep the others as they are
         names = tuple(sys.argv[2:])
         kept = dict(np.load(HERE / "paper_snapshot.npz"))
+        if "meta/cpu" in kept and (kept["meta/cpu"], kept["meta/numba"]) != tuple(machine().values()):
+            sys.exit("the snapshot was made on another CPU or numba: make it whole again (no --only)")
         kept.update(collect(erik.Hyperparameters(posture_refinement=False), only=names))
         np.savez_compressed(HERE / "paper_snapshot.npz", **kept)
     else:
-        np.savez_compressed(HERE / "paper_snapshot.npz", **collect())
+        np.savez_compressed(HERE / "paper_snapshot.npz", **collect(), **machine())
     print("wrote", HERE / "paper_snapshot.npz")
