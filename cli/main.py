@@ -11,6 +11,7 @@ exit with 128 + the signal's number (143, 129), as a shell reports a death by it
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 import warnings
@@ -38,7 +39,8 @@ def _message(exc: BaseException) -> str:
     if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
         what = exc.strerror[0].lower() + exc.strerror[1:]
         if isinstance(exc, FileNotFoundError):
-            what = "no such file"
+            folder = os.path.dirname(os.fspath(exc.filename))
+            what = "no such file" if not folder or os.path.isdir(folder) else f"no such folder {folder}"
         elif isinstance(exc, IsADirectoryError):
             what = "is a directory, not a file"
         target = f" -> {exc.filename2}" if exc.filename2 is not None else ""

@@ -169,6 +169,7 @@ def test_a_rig_file_widening_the_urdfs_limits_is_warned_about(tmp_path, capsys):
     wide.write_text(text.replace("max_deg = 120.32113697747289", "max_deg = 150.0", 1))
     narrow = tmp_path / "narrow.rig.toml"
     narrow.write_text(text.replace("max_deg = 120.32113697747289", "max_deg = 90.0", 1))
+    assert "max_deg = 150.0" in wide.read_text() and "max_deg = 90.0" in narrow.read_text()
     capsys.readouterr()
     lib = tmp_path / "p.csv"
     lib.write_text("name," + ",".join(f"{j}_deg" for j in URDF_JOINTS) + "\nrest,10,20,30,40,50\n")
@@ -177,8 +178,8 @@ def test_a_rig_file_widening_the_urdfs_limits_is_warned_about(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "wide.rig.toml: joint 'lift': limits [-22.9°, 150.0°] go past " in err, err
     assert "tilted_arm.urdf's [-22.9°, 120.3°]; erik solves, writes and streams within the rig file's" in err
-    rows = list(csv.DictReader(open(tmp_path / "o.csv")))
-    assert max(math.degrees(float(r["lift_rad"])) for r in rows) <= 150.0
+    lift = [math.degrees(float(r["lift_rad"])) for r in csv.DictReader(open(tmp_path / "o.csv"))]
+    assert max(lift) <= 150.0  # within the rig file's limits, which the warning is about
     assert run("warp", lib, "--skeleton", URDF, "--rig", narrow, "-t", targets, "--csv", tmp_path / "n.csv", "-q") == 0
     assert "go past" not in capsys.readouterr().err
 

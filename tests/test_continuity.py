@@ -295,6 +295,8 @@ def test_a_full_turn_tracks_across_its_seam():
         d = np.abs(r.angles - prev)
         d[1] = min(d[1] % (2 * math.pi), 2 * math.pi - d[1] % (2 * math.pi))
         assert d.max() < 0.05, (i, r.angles, prev)
+        q, _ = _fk(sk, r.angles)
+        assert _z(tau, q) <= 1e-5, i
         prev = r.angles
 
 
@@ -332,3 +334,30 @@ def test_where_a_full_turn_starts_does_not_change_tracking():
         out.append(rows)
     for (qa, ea), (qb, eb) in zip(*out, strict=True):
         assert min(np.abs(qa - qb).max(), np.abs(qa + qb).max()) <= 1e-6 and abs(ea - eb) <= 1e-6
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_d_follows_a_yaw_sweep_without_a_half_turn_jump(seed):
+    """D's twisters are full turns ([−π, π]). Measured the short way round (our own
+    distance), a yaw sweep at 1° per frame with ``previous`` moves no joint by more than
+    20° in a frame: the rule's distances cross the seam too. (Measured on the written
+    angles, the code before jumped by ≈ 179° 1–3 times per sweep on these seeds.)"""
+    sk = erik.preset("D")
+    s = erik.Solver(sk)
+    full = sk.upper - sk.lower >= 2 * math.pi - 1e-4
+    assert full.any()
+    rng = np.random.default_rng(seed)
+    posture = rng.uniform(sk.lower, sk.upper)
+    posture[-1] = 0.0
+    q0 = _unit(rng)
+    prev = None
+    for deg in range(361):
+        h = math.radians(deg) / 2
+        tau = _qmul(np.array([math.cos(h), 0.0, math.sin(h), 0.0]), q0)
+        r = s.solve(tau, posture, previous=prev)
+        if prev is not None:
+            d = np.abs(r.angles - prev)
+            w = d % (2 * math.pi)
+            d = np.where(full, np.minimum(w, 2 * math.pi - w), d)
+            assert d.max() <= math.radians(20.0), (deg, r.angles, prev)
+        prev = r.angles

@@ -298,6 +298,33 @@ def test_attributes_urdf_allows_are_read(tmp_path):
     assert (src.draft.lower[1], src.draft.upper[1]) == (-math.pi, math.pi)
 
 
+def test_a_typo_off_the_chain_does_not_refuse_the_file(tmp_path):
+    """The checks of a joint's attributes and bounds are for the chain's joints: a wheel
+    hung off it with <limit effort velocity/> (URDF reads [0, 0]) or a typo does not stop
+    --root/--tip choosing the arm; on the chain the same is refused."""
+    text = """<?xml version="1.0"?>
+<robot name="r">
+  <link name="a"/><link name="b"/><link name="c"/><link name="wheel"/>
+  <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="b"/><child link="c"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/><limit lower="-1" upper="1"/></joint>
+  <joint name="w" type="revolute"><parent link="a"/><child link="wheel"/>
+    <axis xyz="0 1 0" xmlns="http://example.org/x"/><limit effort="1" velocity="2" lowr="-1"/></joint>
+</robot>
+"""
+    src = read_urdf(_write(tmp_path, text), root="a", tip="c")
+    assert src.draft.names == ("j1", "j2")
+    with pytest.raises(FileFormatError, match=r"line 9, column 53: joint 'w': <limit> has no attribute 'lowr'"):
+        read_urdf(_write(tmp_path, text, "w.urdf"), root="a", tip="wheel")
+
+
+def test_urdf_1_1_quaternion_origin_is_refused_with_the_fix(tmp_path):
+    text = _ARM.format(type="continuous", extra='<origin quat_xyzw="0 0 0 1"/>')
+    with pytest.raises(FileFormatError, match=r"<origin quat_xyzw> is not read by erik: write the rotation as rpy"):
+        read_urdf(_write(tmp_path, text))
+
+
 @pytest.mark.parametrize(
     "lower, upper, kept",
     [

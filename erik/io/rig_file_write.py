@@ -75,10 +75,10 @@ def _vec(v: FloatArray) -> str:
 
 
 def _degrees_text(rad: float, side: str) -> str:
-    """A limit [rad] in degrees for a template a person edits, read back by the rig file as
-    the very same radians where a decimal does that: the shortest such (radians(−155) →
-    ``-155.0``, not ``-154.99999999993065``); else the one nearest inside the limit (``side``
-    "min" or "max"), never past it."""
+    """A limit [rad] in degrees, read back by the rig file as the very same radians where a
+    decimal does that (the shortest such); else the one nearest inside the limit (``side``
+    "min" or "max"), never past it: a URDF's −2.70526034059 rad has no exact decimal in
+    degrees, and ``repr`` of its degrees, −154.99999999993065, read back 6e-16 rad past it."""
     deg = math.degrees(rad)
     inside = []
     for d in [deg, *(math.nextafter(deg, t) for t in (-math.inf, math.inf))]:

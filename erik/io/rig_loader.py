@@ -193,12 +193,12 @@ def wider_limits_messages(draft: RigDraft, rig: Rig, rig_path: str, spec: str) -
     ``<limit>``): erik solves, writes and streams within the rig file's, so a typo or an
     old value there would reach the robot. A joint the skeleton gives a full turn (a
     ``continuous`` joint) can be written over any turn, and is not reported."""
-    from ..joint_model import full_turn
+    from ..joint_model import FULL_TURN_TOL
 
     out = []
     for k, nm in enumerate(draft.names):
         lo, hi = float(draft.lower[k]), float(draft.upper[k])
-        if not (math.isfinite(lo) and math.isfinite(hi)) or full_turn(lo, hi):
+        if not (math.isfinite(lo) and math.isfinite(hi)) or hi - lo >= 2.0 * math.pi - FULL_TURN_TOL:
             continue
         rlo, rhi = float(rig.lower[k]), float(rig.upper[k])
         if rlo < lo - 1e-9 or rhi > hi + 1e-9:

@@ -234,6 +234,8 @@ def read_urdf(path: str | os.PathLike[str], *, root: str | None = None, tip: str
     identity = (np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3))
     pending = identity  # fixed joints since the last moving joint, in its frame
     for j in joints:
+        if j.problems:
+            raise FileFormatError(p, j.problems[0][0], j.problems[0][1])
         if j.type in REFUSED_TYPES:
             raise FileFormatError(
                 p,

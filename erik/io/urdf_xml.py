@@ -64,6 +64,9 @@ class UrdfJoint:
         mimic: The joint it mimics (``<mimic joint>``), or "".
         line: The line of its ``<joint>`` tag (1-based).
         column: The column of its ``<joint>`` tag (1-based).
+        problems: (place, message) of what would make erik read it wrong — an attribute
+            its elements do not take, a second ``<axis>``, a revolute ``<limit>`` without
+            bounds — refused by ``erik.io.urdf.read_urdf`` when the joint is on the chain.
     """
 
     name: str
@@ -78,6 +81,7 @@ class UrdfJoint:
     mimic: str
     line: int
     column: int = 0
+    problems: tuple[tuple[str, str], ...] = ()
 
     @property
     def where(self) -> str:
@@ -186,24 +190,30 @@ _ATTRIBUTES = {
 }
 
 
-def _check_attributes(path: str, lines: _Lines, el: ET.Element, name: str) -> None:
-    """Refuse an attribute the URDF element does not take (a namespaced one is kept), and a
-    second ``<origin>``, ``<axis>``, ``<limit>``, ``<parent>``, ``<child>`` or ``<mimic>``."""
+def _attribute_problems(lines: _Lines, el: ET.Element, name: str) -> list[tuple[str, str]]:
+    """(place, message) for each attribute a URDF element of the joint does not take (a
+    namespaced one, or ``xmlns``, is kept), and for a second ``<origin>``, ``<axis>``,
+    ``<limit>``, ``<parent>``, ``<child>`` or ``<mimic>``. Refused for joints on the chain
+    only (``erik.io.urdf.read_urdf``): a typo elsewhere does not change erik's chain."""
+    out = []
+    seen: set[str] = set()
     for sub in [el, *el]:
         known = _ATTRIBUTES.get(sub.tag)
         if known is None:
             continue
-        if sub is not el and len(el.findall(sub.tag)) > 1 and el.findall(sub.tag)[1] is sub:
-            raise FileFormatError(path, _where(lines, sub), f"joint {name!r} has a second <{sub.tag}>; URDF takes one")
+        if sub is not el:
+            if sub.tag in seen:
+                out.append((_where(lines, sub), f"joint {name!r} has a second <{sub.tag}>; URDF takes one"))
+            seen.add(sub.tag)
         for attr in sub.keys():
-            if attr not in known and ":" not in attr and not attr.startswith("{"):
-                raise FileFormatError(
-                    path,
-                    _where(lines, sub),
-                    f"joint {name!r}: <{sub.tag}> has no attribute {attr!r} (URDF's <{sub.tag}> takes "
-                    + ", ".join(known)
-                    + ")",
-                )
+            if attr in known or ":" in attr or attr.startswith("{") or attr == "xmlns":
+                continue
+            if sub.tag == "origin" and attr == "quat_xyzw":
+                why = "URDF 1.1's <origin quat_xyzw> is not read by erik: write the rotation as rpy"
+            else:
+                why = f"<{sub.tag}> has no attribute {attr!r} (URDF's <{sub.tag}> takes {', '.join(known)})"
+            out.append((_where(lines, sub), f"joint {name!r}: {why}"))
+    return out
 
 
 def _joint(path: str, lines: _Lines, el: ET.Element) -> UrdfJoint:
@@ -211,7 +221,7 @@ def _joint(path: str, lines: _Lines, el: ET.Element) -> UrdfJoint:
     name = el.get("name")
     if not name:
         raise FileFormatError(path, where, "<joint> without a name")
-    _check_attributes(path, lines, el, name)
+    problems = _attribute_problems(lines, el, name)
     jtype = el.get("type", "")
     if jtype not in _TYPES:
         raise FileFormatError(
@@ -242,11 +252,12 @@ def _joint(path: str, lines: _Lines, el: ET.Element) -> UrdfJoint:
     limit = el.find("limit")
     if limit is not None:
         if jtype == "revolute" and limit.get("lower") is None and limit.get("upper") is None:
-            raise FileFormatError(
-                path,
-                _where(lines, limit),
-                f"revolute joint {name!r}: <limit> has neither lower= nor upper= [rad]; URDF's default 0 for "
-                "both would lock it (add them, or make the joint fixed or continuous)",
+            problems.append(
+                (
+                    _where(lines, limit),
+                    f"revolute joint {name!r}: <limit> has neither lower= nor upper= [rad]; URDF's default 0 "
+                    "for both would lock it (add them, or make the joint fixed or continuous)",
+                )
             )
         # URDF: lower and upper default to 0 (urdfdom's reading of the specification).
         lower = _number(path, lines, limit, "lower", 0.0)
@@ -256,7 +267,18 @@ def _joint(path: str, lines: _Lines, el: ET.Element) -> UrdfJoint:
     for a in (rot, trans, axis):
         a.flags.writeable = False
     return UrdfJoint(
-        name, jtype, ends["parent"], ends["child"], rot, trans, axis, lower, upper, mimic_name, *lines.of(el)
+        name,
+        jtype,
+        ends["parent"],
+        ends["child"],
+        rot,
+        trans,
+        axis,
+        lower,
+        upper,
+        mimic_name,
+        *lines.of(el),
+        problems=tuple(problems),
     )
 
 
