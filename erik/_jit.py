@@ -13,6 +13,10 @@ unless ``NUMBA_CACHE_DIR`` is set, erik sets it (for this process and its childr
 folder named by a digest of every kernel module (``__pycache__/numba-<digest>`` next to
 this file, or the user's cache folder when the package folder is read-only): any kernel
 edit starts a fresh cache.
+
+numba compiles for the host CPU by default; unless ``NUMBA_CPU_NAME`` is set, erik sets it
+to ``PORTABLE_CPU`` (x86-64-v3) on an x86-64 host that has that level, for speed on
+AVX-512 hosts and the same results on every such host (``PORTABLE_CPU`` below).
 """
 
 from __future__ import annotations
@@ -70,6 +74,46 @@ if USER_CACHE_DIR is None and os.environ.get("NUMBA_DISABLE_JIT", "0") != "1":
         # numba imported before erik (a benchmark, a notebook) read its configuration
         # already: make it read the folder now, before any erik kernel is decorated, or
         # the kernels would be cached next to their sources and a stale one could run.
+        if "numba" in sys.modules:
+            sys.modules["numba"].core.config.reload_config()
+
+#: The x86-64 level erik's kernels are compiled for on a host that has it (unless
+#: ``NUMBA_CPU_NAME`` is set): AVX2 and FMA, no AVX-512. numba compiles for the host CPU
+#: by default. On an AMD Zen 5 (``znver5``, AVX-512) that made the default solve's kernel
+#: ≈ 1.6 × slower than this level (median 199.8 against 119.2 µs, benchmarks/call_path.py
+#: on skeleton C; x86-64-v4, generic AVX-512, 196.7), and results differed in the last
+#: bits from one CPU model to the next. One level for every such host gives the same bits
+#: on all of them (docs/erik-algorithm.md, "Speed: compiled kernels").
+PORTABLE_CPU = "x86-64-v3"
+_V3_FEATURES = ("sse4.2", "popcnt", "cx16", "sahf", "avx", "avx2", "bmi", "bmi2", "f16c", "fma", "lzcnt", "movbe")
+
+
+def _portable_cpu() -> str | None:
+    """``PORTABLE_CPU`` when the host is x86-64 with all its features, else None (numba's
+    own choice: the host)."""
+    import platform
+
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return None
+    try:
+        import llvmlite.binding as llvm
+
+        features = llvm.get_host_cpu_features()
+    except Exception:  # pragma: no cover - no llvmlite (no numba either) or no host query
+        return None
+    return PORTABLE_CPU if all(features.get(f, False) for f in _V3_FEATURES) else None
+
+
+#: The CPU the user chose for numba (``NUMBA_CPU_NAME`` set before erik was imported), or None.
+USER_CPU_NAME: str | None = os.environ.get("NUMBA_CPU_NAME") or None
+
+# Like the cache folder, through the environment (worker processes inherit it); numba
+# imported before erik re-reads it now. It applies to every numba kernel of the process:
+# set NUMBA_CPU_NAME yourself (``host`` for numba's default) to choose otherwise.
+if USER_CPU_NAME is None and os.environ.get("NUMBA_DISABLE_JIT", "0") != "1" and "NUMBA_CPU_FEATURES" not in os.environ:
+    _cpu = _portable_cpu()
+    if _cpu is not None:
+        os.environ["NUMBA_CPU_NAME"] = _cpu
         if "numba" in sys.modules:
             sys.modules["numba"].core.config.reload_config()
 

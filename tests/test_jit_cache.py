@@ -110,3 +110,21 @@ def numba_cache_dir() -> str:
     import numba
 
     return str(numba.config.CACHE_DIR)
+
+
+@pytest.mark.skipif(not _jit.JIT_ENABLED, reason="numba is not installed")
+def test_kernels_compile_for_the_portable_cpu_unless_the_user_chose_one():
+    """On an x86-64 host with AVX2 and FMA erik's kernels are compiled for x86-64-v3 (the
+    same bits on every such host; numba's own default, the host CPU, made them 1.6 × slower
+    on an AVX-512 Zen 5), numba imported first or not; a NUMBA_CPU_NAME the user set wins."""
+    import subprocess
+    import sys
+
+    code = "import numba\nimport erik\nprint(numba.config.CPU_NAME)\n"
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    expected = _jit._portable_cpu()
+    assert out.stdout.strip() == str(expected)
+    env["NUMBA_CPU_NAME"] = "host"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout.strip() == "host"

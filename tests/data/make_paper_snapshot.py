@@ -14,9 +14,11 @@ its bend now counts in joint 4's segment. Every other entry is 6ec9143's.
 
 On 2026-12-24 the machine changed (an AMD Zen 5, ``znver5``, numba 0.68.1), and the old
 snapshot no longer matched bit for bit: the code of 6ec9143 itself differed from it by up
-to 6.6e-10 rad (numba compiles for the host CPU). So the whole file was made again, with
-6ec9143's code on this machine (``PYTHONPATH=<a worktree of 6ec9143>``, this script), then
-``--only C-DH`` with the current code, and it now records the CPU and numba (``machine``).
+to 6.6e-10 rad (numba compiled for the host CPU). erik now compiles for x86-64-v3 on every
+host that has it (``erik._jit.PORTABLE_CPU``). So the whole file was made again with
+6ec9143's code compiled for that level (``NUMBA_CPU_NAME=x86-64-v3 PYTHONPATH=<a worktree
+of 6ec9143>``, this script), then ``--only C-DH`` with the current code, and it records
+the CPU and numba (``machine``).
 
 Samples: every preset, 16 postures (uniform in 1.3 × the limits, so some lie outside)
 × 16 unit quaternions (seeded), through ``solve_batch``; and 8 single solves with a
@@ -77,13 +79,15 @@ def collect(hp: erik.Hyperparameters | None = None, only: tuple[str, ...] = ()) 
 
 
 def machine() -> dict[str, np.ndarray]:
-    """Where the bits were made: numba compiles for the host CPU (its FMA and vector
-    instructions change the last bits), so tests/test_erik_paper_mode.py compares bit for
-    bit only on the CPU and numba that made the snapshot, and to 1e-8 elsewhere."""
+    """What the bits were made for: the CPU numba compiled for (erik's ``PORTABLE_CPU``,
+    x86-64-v3, on a host that has it, else the host's own; its FMA and vector instructions
+    change the last bits) and numba's version. tests/test_erik_paper_mode.py compares bit
+    for bit when both are the same, and to 1e-8 elsewhere."""
     import llvmlite.binding as llvm
     import numba
 
-    return {"meta/cpu": np.array(llvm.get_host_cpu_name()), "meta/numba": np.array(numba.__version__)}
+    cpu = numba.config.CPU_NAME or llvm.get_host_cpu_name()
+    return {"meta/cpu": np.array(cpu), "meta/numba": np.array(numba.__version__)}
 
 
 if __name__ == "__main__":
