@@ -74,7 +74,7 @@ class FrameResult:
         filtered: The filter's output [rad], shape (n,), or None without a filter.
         filtered_error, filtered_orientation_error, filtered_posture_error: The errors of
             ``filtered`` (``erik.error_function.score``), or None without a filter.
-        deviation_deg: ``max_k |filtered_k − angles_k|`` [deg], or None without a filter.
+        deviation_deg: ``max_k |filtered_k − angles_k|`` [deg] (a full turn's the short way), or None without a filter.
         over_threshold: The filtered error exceeds the threshold (False without a filter).
         look_at: For a point (``Stepper.step_point``): the look-at's result (status, aim
             error); the errors above are then against the orientation it aimed with
