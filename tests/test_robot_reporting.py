@@ -352,3 +352,17 @@ def test_the_summary_says_when_nothing_was_compared_and_warns_over_the_bound(rep
         "3 of 10 frames sent deviate more than 5° from the requested poses (worst 12.35° on j0_Y at t=1.50 s): "
         "the motion filter 'Heavy' cannot follow the animation there"
     )
+
+
+def test_the_deviation_of_a_full_turn_is_measured_the_short_way():
+    """A full turn ([−180°, 180°]) waiting at its limit for a pose just across the seam is
+    0.57° from it, not 359.43°; a joint short of a turn is measured as written."""
+    from erik.robot.stats import DeviationMeter
+
+    lower, upper = np.array([-math.pi, -1.0]), np.array([math.pi, 1.0])
+    meter = DeviationMeter(("pan", "tilt"), 5.0, lower, upper)
+    dev = meter.add(0.0, [math.pi, 0.5], [-math.pi + math.radians(0.57), 0.5])
+    assert dev == pytest.approx(0.57)
+    assert meter.add(0.02, [math.pi, 0.9], [math.pi, -0.9]) == pytest.approx(math.degrees(1.8))
+    written = DeviationMeter(("pan", "tilt"), 5.0)
+    assert written.add(0.0, [math.pi, 0.5], [-math.pi + math.radians(0.57), 0.5]) == pytest.approx(359.43)

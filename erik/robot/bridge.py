@@ -144,7 +144,9 @@ class Bridge:
         self._max_in_flight = int(max_in_flight)
         self._ease = (math.radians(float(ease_velocity_deg_s)), float(ease_s))
         self._read_timeout_s = float(read_timeout_s)
-        self._meter = DeviationMeter(calibration.joint_names, deviation_bound_deg)
+        self._meter = DeviationMeter(
+            calibration.joint_names, deviation_bound_deg, calibration.lower_rad, calibration.upper_rad
+        )
         if port is not None:
             extra = _ACK_BYTES.get(self.protocol.name, 0)
             check_link_capacity(self.protocol, calibration, rate, self._baudrate, extra)

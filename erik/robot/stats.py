@@ -30,6 +30,7 @@ import numpy as np
 
 from .._types import ArrayLike, FloatArray
 from ..errors import ParameterError
+from ..joint_model import joint_distance
 from .calibration import Calibration
 from .output import Ease, FrameCallback, OutputLoop, Shared
 
@@ -218,8 +219,18 @@ class DeviationMeter:
         ParameterError: a bound that is not a finite number > 0.
     """
 
-    def __init__(self, joint_names: Sequence[str], bound_deg: float = DEFAULT_DEVIATION_BOUND_DEG) -> None:
+    def __init__(
+        self,
+        joint_names: Sequence[str],
+        bound_deg: float = DEFAULT_DEVIATION_BOUND_DEG,
+        lower_rad: ArrayLike | None = None,
+        upper_rad: ArrayLike | None = None,
+    ) -> None:
         bound = float(bound_deg)
+        #: The joints' limits [rad], to measure a full turn the short way round (None: as written).
+        self._limits = None
+        if lower_rad is not None and upper_rad is not None:
+            self._limits = (np.asarray(lower_rad, dtype=np.float64), np.asarray(upper_rad, dtype=np.float64))
         if not (math.isfinite(bound) and bound > 0.0):
             raise ParameterError(f"deviation_bound_deg must be a finite number of degrees > 0, got {bound_deg!r}")
         self.joint_names = tuple(joint_names)
@@ -239,7 +250,10 @@ class DeviationMeter:
 
     def add(self, t_s: float, filtered_rad: ArrayLike, requested_rad: ArrayLike) -> float:
         """Count one sample at ``t_s`` [s]: filtered and requested poses [rad] (n,); returns its deviation [deg]."""
-        d = np.abs(np.asarray(filtered_rad, dtype=np.float64) - np.asarray(requested_rad, dtype=np.float64))
+        if self._limits is not None:  # a full turn waiting at its limit for a pose just across the seam
+            d = joint_distance(self._limits[0], self._limits[1], filtered_rad, requested_rad)
+        else:
+            d = np.abs(np.asarray(filtered_rad, dtype=np.float64) - np.asarray(requested_rad, dtype=np.float64))
         k = int(np.argmax(d)) if d.size else -1
         dev = math.degrees(float(d[k])) if d.size else 0.0
         with self._lock:
@@ -354,7 +368,7 @@ def dry_run_deviation(
             shapes (F,) [s] and (F, n) [rad].
         bound_deg: As for ``DeviationMeter``.
     """
-    meter = DeviationMeter(calibration.joint_names, bound_deg)
+    meter = DeviationMeter(calibration.joint_names, bound_deg, calibration.lower_rad, calibration.upper_rad)
     t = np.asarray(times_s, dtype=np.float64).reshape(-1)
     x = np.asarray(positions_rad, dtype=np.float64)
     st = np.asarray(schedule_times_s, dtype=np.float64).reshape(-1)
