@@ -56,7 +56,6 @@ from typing import NamedTuple
 import numpy as np
 
 from ._types import ArrayLike, BoolArray, FloatArray
-from .joint_model import FULL_TURN_TOL
 from .motion_filter_params import DEFAULT_PRESET as DEFAULT_PRESET
 from .motion_filter_params import DEFAULT_RATE_HZ as DEFAULT_RATE_HZ
 from .motion_filter_params import PRESETS as PRESETS
@@ -82,10 +81,6 @@ __all__ = [
 
 #: H(v) is evaluated on |v| in degrees per second (see the module docstring).
 _H_UNIT = 180.0 / math.pi
-#: How far beyond a full turn's limit [rad], the short way round, a set-point may lie and
-#: still be waited for at the limit rather than travelled to the long way round (20°, the
-#: continuity rule's far jump; ``MotionFilter._seam_setpoint``).
-SEAM_WAIT = math.radians(20.0)
 
 
 def _limit(x: FloatArray, bound: FloatArray | float, soft: BoolArray | bool) -> FloatArray:
@@ -188,7 +183,6 @@ class MotionFilter:
         upper.flags.writeable = False
         self._lower, self._upper = lower, upper
         self._half = (upper - lower) * 0.5
-        self._full_turn = upper - lower >= 2.0 * math.pi - FULL_TURN_TOL
         self._params: FilterParams | tuple[FilterParams, ...] = (
             per_joint[0] if isinstance(params, (str, FilterParams)) else tuple(per_joint)
         )
@@ -273,24 +267,6 @@ class MotionFilter:
             raise FilterError(f"{what} must be finite, got {arr.tolist()}")
         return arr
 
-    def _seam_setpoint(self, s: FloatArray, x: FloatArray) -> FloatArray:
-        """The set-point [rad] of a full-turn joint (a range of 2π, whose two limits are one
-        pose) as the filter heads for it from ``x``: a pose just across the seam — at most
-        ``SEAM_WAIT`` beyond the limit the short way round — is waited for at that limit
-        instead of travelled to the long way round, so a target that sits on the seam or
-        dithers across it keeps the joint there (docs/motion-filter.md, "A full turn has a
-        seam here"). Farther across, the set-point as written: the long way round, the only
-        way inside the limits. Other joints: ``s`` itself."""
-        full = self._full_turn
-        if not full.any():
-            return s
-        two_pi = 2.0 * math.pi
-        near = x + ((s - x + math.pi) % two_pi - math.pi)  # the same pose, the short way from x
-        over = np.maximum(near - self._upper, self._lower - near)  # > 0: beyond a limit
-        wait = full & (over > 0.0) & (over <= SEAM_WAIT)
-        inside = full & (over <= 0.0)
-        return np.where(wait, np.clip(near, self._lower, self._upper), np.where(inside, near, s))
-
     def step(self, setpoint_rad: ArrayLike) -> FloatArray:
         """Advance one sample toward ``setpoint_rad`` [rad], shape (n,).
 
@@ -300,8 +276,8 @@ class MotionFilter:
         p = self._p
         dt = self._dt
         soft = p.soft_limits
+        s = np.clip(self._vector(setpoint_rad, "setpoint"), self._lower, self._upper)
         x, v0, a0 = self._x, self._v, self._a
-        s = np.clip(self._seam_setpoint(self._vector(setpoint_rad, "setpoint"), x), self._lower, self._upper)
 
         v_s = (s - x) / dt  # Eq. 23: induced velocity ẋ(t_i) from the set-point
         # Eq. 23, Ω: slow velocity that heads toward the nearer limit by 1 − u^(2β)

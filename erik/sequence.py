@@ -246,7 +246,7 @@ class Stepper:
             filtered_error=e,
             filtered_orientation_error=o,
             filtered_posture_error=q,
-            deviation_deg=frame_deviation_deg(self._skeleton, sol, filt),
+            deviation_deg=frame_deviation_deg(sol, filt, self._skeleton),
             over_threshold=e > self._hp.threshold,
             look_at=la,  # type: ignore[arg-type]
         )

@@ -38,11 +38,14 @@ def _ro(a: ArrayLike, dtype: type = np.float64) -> Any:
     return out
 
 
-def frame_deviation_deg(skeleton: Skeleton, solved_rad: ArrayLike, filtered_rad: ArrayLike) -> float:
-    """``max_k |filtered_k − solved_k|`` of one frame [deg] (shapes (n,)); a full turn's the
-    short way round (``erik.joint_model.joint_distance``): how far the pose is, not the
-    written angle (a filter waiting at a full turn's limit for a pose just across it)."""
-    d = joint_distance(skeleton.lower, skeleton.upper, filtered_rad, solved_rad)
+def frame_deviation_deg(solved_rad: ArrayLike, filtered_rad: ArrayLike, skeleton: Skeleton | None = None) -> float:
+    """``max_k |filtered_k − solved_k|`` of one frame [deg] (shapes (n,)); with ``skeleton``
+    a full turn's the short way round (``erik.joint_model.joint_distance``): how far the
+    pose is, not the written angle."""
+    if skeleton is None:
+        d = np.abs(np.asarray(filtered_rad, dtype=np.float64) - np.asarray(solved_rad, dtype=np.float64))
+    else:
+        d = joint_distance(skeleton.lower, skeleton.upper, filtered_rad, solved_rad)
     return math.degrees(float(d.max())) if d.size else 0.0
 
 
@@ -169,7 +172,7 @@ def filter_report(
     if targets.shape != (F, 4):
         raise SequenceError(f"targets: expected shape ({F}, 4) of (w, x, y, z), got {targets.shape}")
     postures = broadcast_postures(postures_rad, F, n)
-    dev = np.array([frame_deviation_deg(skeleton, solved[f], filtered[f]) for f in range(F)])
+    dev = np.array([frame_deviation_deg(solved[f], filtered[f], skeleton) for f in range(F)])
     errs = np.array([frame_scores(skeleton, filtered[f], targets[f], postures[f], hp) for f in range(F)])
     return make_report(dev, errs.reshape(F, 3), hp.threshold)
 

@@ -361,3 +361,36 @@ def test_d_follows_a_yaw_sweep_without_a_half_turn_jump(seed):
             d = np.where(full, np.minimum(w, 2 * math.pi - w), d)
             assert d.max() <= math.radians(20.0), (deg, r.angles, prev)
         prev = r.angles
+
+
+def test_a_range_short_of_a_full_turn_holds_one_side_of_the_seam_under_noise():
+    """docs/motion-filter.md's advice for a filtered joint: a target held on the seam with
+    0.1° of noise makes a full turn's solution flip sides (its two limits are one pose);
+    the same joint with a range 1e-3 rad short of a turn keeps one side (its limits are
+    stops), and the filtered pose stays within 0.5° of the target (our own FK)."""
+    J = erik.Joint
+    flips = {}
+    for margin in (0.0, 1e-3):
+        lo, hi = -math.pi + margin, math.pi - margin
+        sk = erik.Skeleton(
+            (
+                J("t0", np.array([0.0, 1.0, 0.0]), np.array([0.0, 1.0, 0.0]), lo, hi),
+                J("b1", np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), -1.2, 1.4),
+                J("t2", np.array([0.0, 1.0, 0.0]), np.array([0.0, 1.0, 0.0]), lo, hi),
+            )
+        )
+        rng = np.random.default_rng(0)
+        path = np.tile([math.pi - 2e-3, 0.5, 0.2], (200, 1))
+        path[:, 0] += np.radians(rng.normal(0.0, 0.1, 200))
+        targets = np.array([_fk(sk, p)[0] for p in path])
+        seq = erik.solve_sequence(
+            erik.Solver(sk), targets, np.clip(path[0], sk.lower, sk.upper), filter=erik.FilterSpec("Fast Smooth", 50.0)
+        )
+        flips[margin] = int((np.abs(np.diff(seq.angles[:, 0])) > 3.0).sum())
+        if margin:
+            worst = max(
+                math.degrees(2 * math.asin(min(1.0, math.sqrt(2) * _z(t, _fk(sk, a)[0]))))
+                for a, t in zip(seq.filtered, targets)
+            )
+            assert worst <= 0.5
+    assert flips[0.0] > 10 and flips[1e-3] == 0

@@ -200,38 +200,3 @@ def test_per_joint_parameters():
     np.testing.assert_allclose(f.max_velocity, [PRESETS["Heavy"].max_velocity, PRESETS["Light Snappy"].max_velocity])
     with pytest.raises(ErikError, match="expected 2"):
         MotionFilter([-1, -1], [1, 1], [slow])
-
-
-def _short(a, b):
-    d = abs(a - b) % (2 * math.pi)
-    return min(d, 2 * math.pi - d)
-
-
-def test_a_full_turn_waits_at_its_seam_for_a_pose_just_across_it():
-    """A full turn [−π, π] whose set-point dithers 0.3° about the seam (π ≡ −π): written,
-    it flips between ≈ +179.7° and −179.7° each sample. The output stays at the pose
-    (within 1° the short way, inside the limits) instead of chasing the written value the
-    long way round; a bender beside it with limits short of a turn is filtered as before."""
-    lo, hi = np.array([-math.pi, -1.0]), np.array([math.pi, 1.0])
-    f = MotionFilter(lo, hi, "Fast Smooth", 50.0, [math.pi - 0.01, 0.5])
-    g = MotionFilter(lo[1:], hi[1:], "Fast Smooth", 50.0, [0.5])
-    rng = np.random.default_rng(0)
-    for i in range(400):
-        s = math.pi + math.radians(0.3) * rng.choice([-1.0, 1.0])
-        s = s - 2 * math.pi if s > math.pi else s
-        out = f.step([s, 0.2])
-        assert np.all(lo <= out) and np.all(out <= hi)
-        if i > 50:
-            assert _short(out[0], s) <= math.radians(1.0), (i, out[0], s)
-        assert out[1] == g.step([0.2])[0]
-
-
-def test_a_full_turn_goes_the_long_way_round_to_a_pose_far_across_its_seam():
-    """90° across the seam the short way is 270° the long way: the only way inside the
-    limits, at the filter's speed; the output never leaves them and arrives."""
-    f = MotionFilter([-math.pi], [math.pi], "Fast Smooth", 50.0, [math.pi - 0.01])
-    target = -math.pi + math.radians(90.0)
-    for _ in range(2000):
-        out = f.step([target])
-        assert -math.pi <= out[0] <= math.pi
-    assert abs(out[0] - target) < math.radians(0.5)
