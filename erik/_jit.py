@@ -14,9 +14,10 @@ folder named by a digest of every kernel module (``__pycache__/numba-<digest>`` 
 this file, or the user's cache folder when the package folder is read-only): any kernel
 edit starts a fresh cache.
 
-numba compiles for the host CPU by default; unless ``NUMBA_CPU_NAME`` is set, erik sets it
-to ``PORTABLE_CPU`` (x86-64-v3) on an x86-64 host that has that level, for speed on
-AVX-512 hosts and the same results on every such host (``PORTABLE_CPU`` below).
+numba compiles for the host CPU by default; unless ``NUMBA_CPU_NAME`` or
+``NUMBA_CPU_FEATURES`` is set, erik has it compile for ``PORTABLE_CPU`` (x86-64-v3, its own
+features) on an x86-64 host that has that level, for speed on AVX-512 hosts and the same
+results on every such host (``PORTABLE_CPU`` below).
 """
 
 from __future__ import annotations
@@ -78,14 +79,28 @@ if USER_CACHE_DIR is None and os.environ.get("NUMBA_DISABLE_JIT", "0") != "1":
             sys.modules["numba"].core.config.reload_config()
 
 #: The x86-64 level erik's kernels are compiled for on a host that has it (unless
-#: ``NUMBA_CPU_NAME`` is set): AVX2 and FMA, no AVX-512. numba compiles for the host CPU
-#: by default. On an AMD Zen 5 (``znver5``, AVX-512) that made the default solve's kernel
-#: ≈ 1.6 × slower than this level (median 199.8 against 119.2 µs, benchmarks/call_path.py
-#: on skeleton C; x86-64-v4, generic AVX-512, 196.7), and results differed in the last
-#: bits from one CPU model to the next. One level for every such host gives the same bits
-#: on all of them (docs/erik-algorithm.md, "Speed: compiled kernels").
+#: ``NUMBA_CPU_NAME`` or ``NUMBA_CPU_FEATURES`` is set): its own features (AVX2, FMA; no
+#: AVX-512) and its generic tuning, through ``NUMBA_CPU_NAME=x86-64-v3`` and an empty
+#: ``NUMBA_CPU_FEATURES`` (numba passes the host's features otherwise). numba compiles for
+#: the host CPU by default; on an AMD Zen 5 (``znver5``, AVX-512) that made the default
+#: solve's kernel ≈ 1.5–1.7 × slower (docs/erik-algorithm.md, "The CPU the kernels are
+#: compiled for"), and results differed in the last bits from one CPU model to the next.
 PORTABLE_CPU = "x86-64-v3"
-_V3_FEATURES = ("sse4.2", "popcnt", "cx16", "sahf", "avx", "avx2", "bmi", "bmi2", "f16c", "fma", "lzcnt", "movbe")
+_V3_FEATURES = (
+    "sse4.2",
+    "popcnt",
+    "cx16",
+    "sahf",
+    "avx",
+    "avx2",
+    "bmi",
+    "bmi2",
+    "f16c",
+    "fma",
+    "lzcnt",
+    "movbe",
+    "xsave",
+)
 
 
 def _portable_cpu() -> str | None:
@@ -104,16 +119,33 @@ def _portable_cpu() -> str | None:
     return PORTABLE_CPU if all(features.get(f, False) for f in _V3_FEATURES) else None
 
 
+def _numba_has_compiled() -> bool:
+    """True when numba, imported before erik, has compiled something already: its code
+    generator is then built for the CPU it chose, and changing the CPU now would only
+    mislabel erik's kernels in the on-disk cache."""
+    if "numba" not in sys.modules:
+        return False
+    registry = sys.modules["numba"].core.registry
+    return "_toplevel_target_context" in vars(registry.cpu_target)
+
+
 #: The CPU the user chose for numba (``NUMBA_CPU_NAME`` set before erik was imported), or None.
 USER_CPU_NAME: str | None = os.environ.get("NUMBA_CPU_NAME") or None
 
 # Like the cache folder, through the environment (worker processes inherit it); numba
-# imported before erik re-reads it now. It applies to every numba kernel of the process:
-# set NUMBA_CPU_NAME yourself (``host`` for numba's default) to choose otherwise.
-if USER_CPU_NAME is None and os.environ.get("NUMBA_DISABLE_JIT", "0") != "1" and "NUMBA_CPU_FEATURES" not in os.environ:
+# imported before erik re-reads it now, unless it compiled something already. It applies
+# to every numba kernel of the process: set NUMBA_CPU_NAME (e.g. to the host's own name,
+# ``llvmlite.binding.get_host_cpu_name()``) to choose otherwise.
+if (
+    USER_CPU_NAME is None
+    and "NUMBA_CPU_FEATURES" not in os.environ
+    and os.environ.get("NUMBA_DISABLE_JIT", "0") != "1"
+    and not _numba_has_compiled()
+):
     _cpu = _portable_cpu()
     if _cpu is not None:
         os.environ["NUMBA_CPU_NAME"] = _cpu
+        os.environ["NUMBA_CPU_FEATURES"] = ""  # the level's own features, not the host's
         if "numba" in sys.modules:
             sys.modules["numba"].core.config.reload_config()
 

@@ -390,7 +390,7 @@ def test_a_range_short_of_a_full_turn_holds_one_side_of_the_seam_under_noise():
         if margin:
             worst = max(
                 math.degrees(2 * math.asin(min(1.0, math.sqrt(2) * _z(t, _fk(sk, a)[0]))))
-                for a, t in zip(seq.filtered, targets)
+                for a, t in zip(seq.filtered, targets, strict=True)
             )
             assert worst <= 0.5
     assert flips[0.0] > 10 and flips[1e-3] == 0

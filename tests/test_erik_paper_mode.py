@@ -27,13 +27,11 @@ import make_paper_snapshot as snap  # noqa: E402
 
 REF = np.load(DATA / "paper_snapshot.npz")
 PAPER = erik.Hyperparameters(posture_refinement=False)
-#: Bit for bit on the CPU and numba that made the snapshot; numba compiles for the host CPU,
+#: Bit for bit on the CPU, features and numba that made the snapshot; numba compiles for the host CPU,
 #: whose FMA and vector instructions change last bits (6ec9143's own code differed from a
 #: snapshot made on another machine by up to 6.6e-10 rad), so elsewhere to 1e-8 with the
 #: same iteration counts (make_paper_snapshot.machine).
-EXACT = tuple(str(REF[k]) if k in REF.files else "" for k in ("meta/cpu", "meta/numba")) == tuple(
-    str(v) for v in snap.machine().values()
-)
+EXACT = all(k in REF.files and str(REF[k]) == str(v) for k, v in snap.machine().items())
 
 
 def _same(ref, got, tol=1e-8):

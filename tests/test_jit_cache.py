@@ -120,11 +120,19 @@ def test_kernels_compile_for_the_portable_cpu_unless_the_user_chose_one():
     import subprocess
     import sys
 
-    code = "import numba\nimport erik\nprint(numba.config.CPU_NAME)\n"
+    code = "import numba\nimport erik\nprint(numba.config.CPU_NAME, repr(numba.config.CPU_FEATURES))\n"
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
     expected = _jit._portable_cpu()
-    assert out.stdout.strip() == str(expected)
-    env["NUMBA_CPU_NAME"] = "host"
+    assert out.stdout.split() == ([expected, "''"] if expected else ["None", "None"])  # the level's own features
+    import llvmlite.binding as llvm
+
+    env["NUMBA_CPU_NAME"] = llvm.get_host_cpu_name()
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
-    assert out.stdout.strip() == "host"
+    assert out.stdout.split() == [llvm.get_host_cpu_name(), "None"]
+    # numba imported and used before erik: its code generator is built already, so erik
+    # leaves the CPU alone (a change now would only mislabel the cache)
+    env.pop("NUMBA_CPU_NAME")
+    first = "import numba\nnumba.njit(lambda x: x + 1)(1)\n" + code
+    out = subprocess.run([sys.executable, "-c", first], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout.split() == ["None", "None"]

@@ -16,9 +16,9 @@ On 2026-12-24 the machine changed (an AMD Zen 5, ``znver5``, numba 0.68.1), and 
 snapshot no longer matched bit for bit: the code of 6ec9143 itself differed from it by up
 to 6.6e-10 rad (numba compiled for the host CPU). erik now compiles for x86-64-v3 on every
 host that has it (``erik._jit.PORTABLE_CPU``). So the whole file was made again with
-6ec9143's code compiled for that level (``NUMBA_CPU_NAME=x86-64-v3 PYTHONPATH=<a worktree
-of 6ec9143>``, this script), then ``--only C-DH`` with the current code, and it records
-the CPU and numba (``machine``).
+6ec9143's code compiled for that level (``NUMBA_CPU_NAME=x86-64-v3 NUMBA_CPU_FEATURES=
+PYTHONPATH=<a worktree of 6ec9143>``, this script), then ``--only C-DH`` with the current
+code, and it records the CPU, its features and numba (``machine``).
 
 Samples: every preset, 16 postures (uniform in 1.3 × the limits, so some lie outside)
 × 16 unit quaternions (seeded), through ``solve_batch``; and 8 single solves with a
@@ -79,15 +79,23 @@ def collect(hp: erik.Hyperparameters | None = None, only: tuple[str, ...] = ()) 
 
 
 def machine() -> dict[str, np.ndarray]:
-    """What the bits were made for: the CPU numba compiled for (erik's ``PORTABLE_CPU``,
-    x86-64-v3, on a host that has it, else the host's own; its FMA and vector instructions
-    change the last bits) and numba's version. tests/test_erik_paper_mode.py compares bit
-    for bit when both are the same, and to 1e-8 elsewhere."""
+    """What the bits were made for: the CPU and the features numba compiled for (erik's
+    ``PORTABLE_CPU``, x86-64-v3 with its own features, on a host that has it, else the
+    host's; FMA and vector instructions change the last bits) and numba's version.
+    tests/test_erik_paper_mode.py compares bit for bit when all are the same, and to 1e-8
+    elsewhere."""
     import llvmlite.binding as llvm
     import numba
 
     cpu = numba.config.CPU_NAME or llvm.get_host_cpu_name()
-    return {"meta/cpu": np.array(cpu), "meta/numba": np.array(numba.__version__)}
+    features = numba.config.CPU_FEATURES
+    if features is None:
+        features = llvm.get_host_cpu_features().flatten()
+    return {
+        "meta/cpu": np.array(cpu),
+        "meta/features": np.array(features),
+        "meta/numba": np.array(numba.__version__),
+    }
 
 
 if __name__ == "__main__":
@@ -96,7 +104,7 @@ if __name__ == "__main__":
     if sys.argv[1:2] == ["--only"]:  # re-make some rigs' entries, keep the others as they are
         names = tuple(sys.argv[2:])
         kept = dict(np.load(HERE / "paper_snapshot.npz"))
-        if "meta/cpu" in kept and (kept["meta/cpu"], kept["meta/numba"]) != tuple(machine().values()):
+        if any(str(kept.get(k, "")) != str(v) for k, v in machine().items()):
             sys.exit("the snapshot was made on another CPU or numba: make it whole again (no --only)")
         kept.update(collect(erik.Hyperparameters(posture_refinement=False), only=names))
         np.savez_compressed(HERE / "paper_snapshot.npz", **kept)
