@@ -118,6 +118,9 @@ def _step_limited(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, w: int
     refine(boxed, prm, tau, s)
     for k in range(n):
         s.th[k] = step_into(chain.lim[k, 0], chain.lim[k, 1], s.th[k])  # a full turn's: by whole turns
+    # the same pose, unless a range within FULL_TURN_TOL short of a turn clamped an angle
+    # in its gap: the frames of what is kept
+    fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     e, eo, ep = solution_error(chain, prm, tau, s.Om, s.pos, s.opos)
     c = int(s.state[ST_CANDIDATES])
     if e > _bound(prm, s.cerr[w, 0], prm.tie) or eo > s.cerr[w, 1] + STEP_ORIENTATION or c >= s.cand.shape[0]:
