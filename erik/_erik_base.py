@@ -56,10 +56,13 @@ CODE_BAD_POSTURE, CODE_BAD_PREVIOUS = -1, -2
 class Chain(NamedTuple):
     """The skeleton as the kernels read it (built once per ``erik.Solver``).
 
-    geo (n, 6, 3) [RA, σ, S, P, OA, POA per joint], lim (n, 2) [min, max] [rad],
-    jf (n, 2) int64 [IsTwister, counted in the posture error], flip (n, n) int64
-    (``erik.solver.flip_table``), aim (3,) the end-point's aim axis, root (3,) the root's
-    rest direction (Algorithm 6, line 3).
+    geo (n, 6, 3) [RA, σ, S, P, OA, POA per joint], lim (n, 2) [min, max] [rad] as the
+    kernels work on them: the user's limits moved by ``turn``, jf (n, 2) int64 [IsTwister,
+    counted in the posture error], flip (n, n) int64 (``erik.solver.flip_table``), aim
+    (3,) the end-point's aim axis, root (3,) the root's rest direction (Algorithm 6, line
+    3), turn (n,) [rad] the whole turns each range was moved by (``lim`` = user's − turn:
+    ``erik.joint_model.kernel_turns``; 0 for every preset), ulim (n, 2) [rad] the user's
+    own limits, which the solution is clamped into on the way out.
     """
 
     geo: FloatArray
@@ -68,6 +71,8 @@ class Chain(NamedTuple):
     flip: IntArray
     aim: FloatArray
     root: FloatArray
+    turn: FloatArray
+    ulim: FloatArray
 
 
 class Lut(NamedTuple):

@@ -113,7 +113,7 @@ def _step_limited(chain: Chain, prm: KernelParams, s: Scratch, tau: Quat, w: int
             box[k, 0] = max(lo, min(p - STEP, hi))
             box[k, 1] = min(hi, max(p + STEP, lo))
         s.th[k] = min(max(th, box[k, 0]), box[k, 1])
-    boxed = Chain(chain.geo, box, chain.jf, chain.flip, chain.aim, chain.root)
+    boxed = Chain(chain.geo, box, chain.jf, chain.flip, chain.aim, chain.root, chain.turn, chain.ulim)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)
     refine(boxed, prm, tau, s)
     for k in range(n):

@@ -193,6 +193,13 @@ def erik_solve(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_prev: 
             return CODE_BAD_POSTURE
         if has_prev and not math.isfinite(s.previous[k]):
             return CODE_BAD_PREVIOUS
+    for k in range(n):
+        # into the kernels' turn of each range (Chain.turn; docs/any-rig.md, "Limits
+        # written in another turn"); a range already starting in [−π, π) is left alone
+        if chain.turn[k] != 0.0:
+            s.posture[k] -= chain.turn[k]
+            if has_prev:
+                s.previous[k] -= chain.turn[k]
     tg = s.target
     tau = (tg[0], tg[1], tg[2], tg[3])
     if prm.refine and has_prev:
@@ -218,8 +225,11 @@ def erik_solve(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_prev: 
             if s.state[0] <= prm.threshold:
                 code = CODE_CONVERGED
     for k in range(n):
-        # the limits hold exactly (the kernels clamp; this guards the last bit)
-        s.best[k] = min(max(s.best[k], chain.lim[k, 0]), chain.lim[k, 1])
+        # back into the user's turn; the user's limits hold exactly (the kernels clamp;
+        # this guards the last bit, also of the move back)
+        if chain.turn[k] != 0.0:
+            s.best[k] += chain.turn[k]
+        s.best[k] = min(max(s.best[k], chain.ulim[k, 0]), chain.ulim[k, 1])
         s.th[k] = s.best[k]
     # the literal orientation error and whether the §3.9 half-turn was used (issue 14)
     fk_flat(chain, s.th, s.Q, s.Om, s.pos, 0)

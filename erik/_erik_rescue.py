@@ -33,7 +33,7 @@ from ._erik_refine import MAX_ITER, SAME_BASIN, _directions, nullspace_refine, r
 from ._erik_refine_eval import fk_flat
 from ._jit import njit
 from .hyperparameters import KernelParams
-from .joint_model import nearest_turn, posture_into, safe_angle, step_into, turn_distance
+from .joint_model import full_turn, nearest_turn, posture_into, safe_angle, step_into, turn_distance
 from .rotations import Quat, qaa, qfrom_array, qmul, qrot
 
 #: The sign seeds run while the refined error is above this fraction of the threshold
@@ -256,7 +256,8 @@ def _branch_rescue(chain: Chain, prm: KernelParams, tau: Quat, s: Scratch, has_p
 @njit
 def random_seed(chain: Chain, s: Scratch, base: float, i: int, keep_bends: bool) -> None:
     """Θ = seed i of the random seeds: every joint uniform in its limits, drawn from
-    ``hash01(base + 1.618 i, 0.731 k + 0.1 i, 0, 0, 0)``; with ``keep_bends`` every bender instead
+    ``hash01(base + 1.618 i, 0.731 k + 0.1 i, 0, 0, 0)`` (a full turn's draw the same
+    pose wherever its seam lies); with ``keep_bends`` every bender instead
     takes Ψ's angle clamped into its range, negated (then clamped) when that draw is ≥ ½ —
     on a chain whose segments follow its twisters' axes that seed costs no posture error
     (as the sign seeds) and its twisters are random."""
@@ -267,6 +268,13 @@ def random_seed(chain: Chain, s: Scratch, base: float, i: int, keep_bends: bool)
         if keep_bends and chain.jf[k, 0] == 0:
             a = posture_into(lo, hi, s.posture[k], False)
             s.th[k] = a if u < 0.5 else step_into(lo, hi, -a)
+        elif full_turn(lo, hi):
+            # the same pose wherever the turn's seam lies: drawn in [−π, π), then taken
+            # by a whole turn into [lo, hi] (on [−π, π] itself: lo + (hi − lo) u, bit for bit)
+            a = -math.pi + 2.0 * math.pi * u
+            if a < lo:
+                a += 2.0 * math.pi
+            s.th[k] = min(a, hi)
         else:
             s.th[k] = lo + (hi - lo) * u
 

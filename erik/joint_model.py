@@ -85,7 +85,7 @@ class JointModel:
     lut_len: IntArray
 
 
-def build_joint_model(skeleton: Skeleton, step_rad: float | None = None) -> JointModel:
+def build_joint_model(skeleton: Skeleton, step_rad: float | None = None, turn: FloatArray | None = None) -> JointModel:
     """Twister detection, OA / POA and the LALUT of every joint (built once per Solver).
 
     Table construction (§3.4.1): sweep ``a`` from min to max in steps of ``step_rad``
@@ -93,10 +93,15 @@ def build_joint_model(skeleton: Skeleton, step_rad: float | None = None) -> Join
     the latitude of the result in the positive or negative table by its sign. Each table
     is then sorted by latitude for interpolated look-up; where a latitude occurs twice
     in one hemisphere (tilted axes), the entry nearer the joint's zero angle is kept.
-    ``step_rad`` [rad] defaults to ``Hyperparameters().lalut_step``.
+    ``step_rad`` [rad] defaults to ``Hyperparameters().lalut_step``. ``turn`` (n,) [rad]:
+    the tables are built for every range moved by −turn (the kernels' ranges,
+    ``kernel_turns``); None: the skeleton's own.
     """
     if step_rad is None:
         step_rad = Hyperparameters().lalut_step
+    lower, upper = skeleton.lower, skeleton.upper
+    if turn is not None:
+        lower, upper = lower - turn, upper - turn
     n = skeleton.n_joints
     p_dir = parent_directions(skeleton.segments)
     s_dir = effective_segment_directions(skeleton.segments)
@@ -107,7 +112,7 @@ def build_joint_model(skeleton: Skeleton, step_rad: float | None = None) -> Join
         ra = skeleton.axes[k]
         oa[k] = _oa(ra, s_dir[k])
         poa[k] = _poa(ra, p_dir[k])
-        lo, hi = float(skeleton.lower[k]), float(skeleton.upper[k])
+        lo, hi = float(lower[k]), float(upper[k])
         steps = max(2, int(math.ceil((hi - lo) / step_rad)) + 1)
         pos_rows: list[tuple[float, float]] = []
         neg_rows: list[tuple[float, float]] = []
@@ -214,6 +219,32 @@ def nearest_turn(lo: float, hi: float, theta: float) -> float:
     return best
 
 
+def kernel_turns(lower: FloatArray) -> FloatArray:
+    """The whole turns [rad], shape (n,), the solver moves each joint's range by inside,
+    from the lower limits ``lower`` (n,) [rad].
+
+    A range [lo, hi] and the same range written one or more turns away, [lo + 2πk,
+    hi + 2πk], allow the same poses, and a solve must not depend on which of the two the
+    user wrote (issue 12: a servo range of 0..270° against −90..180° is a different
+    range, but [−0.5, 1.0] and [2π − 0.5, 2π + 1.0] are not). So the kernels work on the
+    range moved by whole turns t = 2π·m, m = ⌊(lo + π) / 2π⌋, whose lower limit lies in
+    [−π, π); the posture and the previous solution are moved by −t on the way in and the
+    solution by +t on the way out, then clamped into the user's own limits
+    (docs/any-rig.md, "Limits written in another turn"). A range whose lower limit
+    already lies in [−π, π) (every preset) gets t = 0 and is solved as before, bit for bit.
+
+        >>> import numpy as np
+        >>> t = kernel_turns(np.array([-0.5, 2 * np.pi - 0.5, -3 * np.pi]))  # lower limits [rad]
+        >>> [round(float(v / (2 * np.pi)), 12) for v in t]
+        [0.0, 1.0, -1.0]
+    """
+    lo = np.asarray(lower, dtype=np.float64)
+    two_pi = 2.0 * math.pi
+    turns = two_pi * np.floor((lo + math.pi) / two_pi)
+    turns[turns == 0.0] = 0.0  # no −0.0
+    return turns
+
+
 #: A range at least this close to 2π [rad] is a full turn: its two limits are one pose
 #: (10⁻⁴ rad, 0.006°: also a URDF's ±3.14159, 5.3 · 10⁻⁶ short of a turn).
 FULL_TURN_TOL = 1e-4
@@ -310,6 +341,7 @@ __all__ = [
     "build_joint_model",
     "full_turn",
     "joint_distance",
+    "kernel_turns",
     "latitude",
     "lalut_query",
     "nearest_turn",

@@ -23,7 +23,7 @@ from .error_function import aim_axis, counted_joints, root_direction
 from .errors import SolverError, TargetError
 from .hyperparameters import Hyperparameters
 from .inputs import batch_inputs, check_target
-from .joint_model import build_joint_model
+from .joint_model import build_joint_model, kernel_turns
 from .result import STATUSES, BatchResult, Result
 from .skeleton import Skeleton
 from .solver_call import make_call
@@ -71,7 +71,10 @@ def flip_table(skeleton: Skeleton) -> IntArray:
 class Solver:
     """ERIK for one skeleton.
 
-    Construction builds the ERIK Joint Model and every joint's LALUT once (§3.4.1).
+    Construction builds the ERIK Joint Model and every joint's LALUT once (§3.4.1), for
+    each range moved by the whole turns that start it in [−π, π)
+    (``erik.joint_model.kernel_turns``; ``joint_model``'s table angles are in that turn);
+    angles go in and come out in the skeleton's own.
 
     Args:
         skeleton: The chain to solve.
@@ -96,7 +99,10 @@ class Solver:
             raise SolverError(f"hyperparameters must be erik.Hyperparameters, got {type(hp).__name__}")
         self.skeleton = skeleton
         self.hyperparameters = hp
-        jm = build_joint_model(skeleton, hp.lalut_step)
+        # the kernels work on each range moved by whole turns to start in [−π, π), so
+        # that a range written a turn away solves the same (erik.joint_model.kernel_turns)
+        turn = kernel_turns(skeleton.lower)
+        jm = build_joint_model(skeleton, hp.lalut_step, turn)
         self.joint_model = jm
         n = skeleton.n_joints
         geo = np.zeros((n, 6, 3))
@@ -106,11 +112,12 @@ class Solver:
         geo[:, G_PDIR] = jm.p_dir
         geo[:, G_OA] = jm.oa
         geo[:, G_POA] = jm.poa
-        lim = np.ascontiguousarray(np.stack([skeleton.lower, skeleton.upper], axis=1))
+        ulim = np.ascontiguousarray(np.stack([skeleton.lower, skeleton.upper], axis=1))
+        lim = np.ascontiguousarray(ulim - turn[:, None])
         jf = np.ascontiguousarray(np.stack([skeleton.is_twister.astype(np.int64), counted_joints(skeleton)], axis=1))
         aim = np.array(aim_axis(skeleton), dtype=np.float64)
         root = np.array(root_direction(skeleton), dtype=np.float64)
-        self._chain = Chain(geo, lim, jf, flip_table(skeleton), aim, root)
+        self._chain = Chain(geo, lim, jf, flip_table(skeleton), aim, root, turn, ulim)
         self._lut = Lut(
             np.ascontiguousarray(jm.lut_lat, dtype=np.float64),
             np.ascontiguousarray(jm.lut_ang, dtype=np.float64),

@@ -381,13 +381,14 @@ def test_a_branch_seed_is_the_posture_after_eight_dls_steps() -> None:
 
     sk, psi, tau = _classic_case(2)
     solver = erik.Solver(sk)
+    turn = np.array(solver._chain.turn)  # the kernels' ranges: the user's moved by whole turns
     s = make_scratch(sk.n_joints)
-    s.posture[:] = psi
+    s.posture[:] = psi - turn
     aim = _directions(sk)[-1]
     flip = _qmul(tau, np.r_[0.0, aim])  # τ·QAA(aim, π)
     for goal in (tau, flip):
         branch_seed(solver._chain, s, tuple(goal))
-        th = np.array(s.th)
+        th = np.array(s.th) + turn
         assert np.all(th >= sk.lower) and np.all(th <= sk.upper)
         assert np.allclose(th, _dls_steps(sk, psi, goal, 8), atol=1e-7, rtol=0)
     assert not np.allclose(th, np.clip(psi, sk.lower, sk.upper), atol=0.1)  # it moved
