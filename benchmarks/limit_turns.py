@@ -9,6 +9,8 @@ paper's algorithm):
 * ``moved``: on how many rigs the answer for the moved rig differs from the unmoved one's
   (any joint more than 1e-9 rad apart, modulo 2π), the mean combined error of each, and
   on how many rigs the two errors differ by more than 0.005;
+* ``posture``: the same counts for the unmoved rig solved with only its posture moved,
+  each angle by −1, 0 or +1 turn (drawn per joint): the same pose written in another turn;
 * ``1 ulp``: the same counts for the unmoved rig solved again with its posture changed
   by one part in 2⁵² (each angle × (1 ± 2⁻⁵²), about one unit in the last place): the
   solver's own sensitivity to rounding, the floor below which the moved rig cannot be
@@ -68,9 +70,14 @@ def main(argv: list[str] | None = None) -> int:
             b = erik.Solver(moved(sk, k), H).solve(smp.target, smp.posture + 2.0 * math.pi * k)
             nudge = smp.posture * (1.0 + 2.0**-52 * rng.choice([-1.0, 1.0], size=sk.n_joints))
             c = erik.Solver(sk, H).solve(smp.target, nudge)
-            rows.append((a.error, b.error, c.error, apart(a.angles, b.angles), apart(a.angles, c.angles)))
+            kp = rng.integers(-1, 2, size=sk.n_joints).astype(np.float64)
+            d = erik.Solver(sk, H).solve(smp.target, smp.posture + 2.0 * math.pi * kp)
+            rows.append(
+                (a.error, b.error, c.error, d.error)
+                + (apart(a.angles, b.angles), apart(a.angles, c.angles), apart(a.angles, d.angles))
+            )
         r = np.array(rows)
-        for name, col, dcol in (("moved", 1, 3), ("1 ulp", 2, 4)):
+        for name, col, dcol in (("moved", 1, 4), ("posture", 3, 6), ("1 ulp", 2, 5)):
             print(
                 f"{label:14s} {name:9s} {int(np.sum(r[:, dcol] > 1e-9)):7d} {r[:, 0].mean():11.5f} "
                 f"{r[:, col].mean():9.5f} {int(np.sum(np.abs(r[:, col] - r[:, 0]) > 0.005)):13d}"

@@ -44,7 +44,7 @@ from ._erik_rescue import refine_and_rescue, refine_previous
 from ._jit import njit
 from ._types import FloatArray
 from .hyperparameters import KernelParams
-from .joint_model import safe_angle
+from .joint_model import nearest_turn, safe_angle
 from .rotations import Quat, Vec3, qaa, qfrom_array, qmul, qnormalize, qrot
 
 
@@ -194,12 +194,21 @@ def erik_solve(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_prev: 
         if has_prev and not math.isfinite(s.previous[k]):
             return CODE_BAD_PREVIOUS
     for k in range(n):
-        # into the kernels' turn of each range (Chain.turn; docs/any-rig.md, "Limits
-        # written in another turn"); a range already starting in [−π, π) is left alone
-        if chain.turn[k] != 0.0:
-            s.posture[k] -= chain.turn[k]
+        # into the kernels' turn of each range (Chain.turn): the same poses, whichever
+        # turn the limits were written in (docs/any-rig.md, "Limits written in another
+        # turn"); a range already starting in [−π, π) is left alone
+        t = chain.turn[k]
+        if t != 0.0:
+            s.posture[k] -= t
             if has_prev:
-                s.previous[k] -= chain.turn[k]
+                s.previous[k] -= t
+        if prm.refine:
+            # beyond the paper: each angle its representative modulo 2π nearest the
+            # range (the same pose, whichever turn it was written in); the paper's
+            # SafeAngle clamps a bender's angle as written (§7.1). Inside: left alone.
+            s.posture[k] = nearest_turn(chain.lim[k, 0], chain.lim[k, 1], s.posture[k])
+            if has_prev:
+                s.previous[k] = nearest_turn(chain.lim[k, 0], chain.lim[k, 1], s.previous[k])
     tg = s.target
     tau = (tg[0], tg[1], tg[2], tg[3])
     if prm.refine and has_prev:

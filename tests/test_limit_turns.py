@@ -152,3 +152,25 @@ def test_a_full_turns_random_seeds_are_the_same_poses_wherever_its_seam_lies() -
         assert np.all(np.abs(d) < 1e-12)
     u = hash01(0.7 + 1.618 * 3, 0.731 * 0 + 0.1 * 3, 0.0, 0.0, 0.0)
     assert polls[0][3, 0] == -math.pi + (math.pi - (-math.pi)) * u
+
+
+def test_with_the_defaults_a_posture_written_a_turn_away_is_the_same_pose() -> None:
+    """The same rig, its posture angles moved by ±1 turn (dyadic, exact): with the
+    defaults the answer is the same bit for bit (each angle is taken to its
+    representative nearest its range first); the paper's algorithm clamps an angle as
+    written (SafeAngle, §7.1), so it is not held to this."""
+    changed = 0
+    for seed in range(60):
+        sk, _, _, psi, t = _pair(seed)
+        rng = np.random.default_rng(2000 + seed)
+        k = rng.integers(-1, 2, size=sk.n_joints).astype(np.float64)
+        turn = kernel_turns(sk.lower)
+        moved = psi + TWO_PI * k  # exact below 8 in magnitude, and so is its kernel turn's move
+        k[(np.abs(moved) >= 8) | (np.abs(moved - turn) >= 8) | (np.abs(psi - turn) >= 8)] = 0.0
+        changed += bool(np.any(k))
+        solver = erik.Solver(sk)
+        a = solver.solve(t, psi)
+        b = solver.solve(t, psi + TWO_PI * k)
+        assert (b.error, b.orientation_error, b.posture_error) == (a.error, a.orientation_error, a.posture_error), seed
+        assert np.array_equal(np.asarray(b.angles), np.asarray(a.angles)), seed
+    assert changed >= 40
