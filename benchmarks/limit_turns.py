@@ -16,6 +16,13 @@ paper's algorithm):
   solver's own sensitivity to rounding, the floor below which the moved rig cannot be
   expected to agree (moving by 2πk itself rounds each angle by about that much).
 
+Then, on the same rigs, every joint whose lower limit is below −1 and whose upper limit
+lies in (−3, π − 10⁻³) given a lower limit of −π, against the same rig with a float32 −π
+(−π − 8.7·10⁻⁸, what a rig file stored in single precision gives back): ``−π short``,
+the same counts (its "mean error" the −π rig's). A lower limit a hair short of −π is a
+different range, but by 10⁻⁷ rad: the answers should be no more apart than a nudge makes
+them (a review found the kernels' turn at first changed exactly there).
+
 One ``Solver.solve`` per rig and setting, default thread count (one call at a time).
 Uses only the public API, so it runs on older code too (``PYTHONPATH``).
 
@@ -52,6 +59,32 @@ def apart(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(d)))
 
 
+def with_lower(sk: Skeleton, pick: np.ndarray, lo: float) -> Skeleton:
+    """``sk`` with the lower limit of every joint in ``pick`` set to ``lo``."""
+    joints = [
+        Joint(j.name, j.axis, j.segment, lo if p else j.min_angle, j.max_angle)
+        for j, p in zip(sk.joints, pick, strict=True)
+    ]
+    return Skeleton(joints, name=sk.name, aim=sk.aim)
+
+
+def pi_short(args: argparse.Namespace, H: erik.Hyperparameters) -> list[tuple[float, float, float]]:
+    """(error at −π, error at float32 −π, joint distance) per rig with a joint to set."""
+    f32 = float(-np.float32(math.pi))
+    out = []
+    for smp in random_samples(np.random.default_rng(args.seed), args.rigs):
+        sk = smp.skeleton
+        pick = (sk.lower < -1.0) & (sk.upper > -3.0) & (sk.upper < math.pi - 1e-3)
+        if not np.any(pick):
+            continue
+        a_sk, b_sk = with_lower(sk, pick, -math.pi), with_lower(sk, pick, f32)
+        psi = np.clip(smp.posture, b_sk.lower, b_sk.upper)
+        a = erik.Solver(a_sk, H).solve(smp.target, psi)
+        b = erik.Solver(b_sk, H).solve(smp.target, psi)
+        out.append((a.error, b.error, apart(a.angles, b.angles)))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rigs", type=int, default=300)
@@ -77,11 +110,17 @@ def main(argv: list[str] | None = None) -> int:
                 + (apart(a.angles, b.angles), apart(a.angles, c.angles), apart(a.angles, d.angles))
             )
         r = np.array(rows)
+        short = np.array(pi_short(args, H))
         for name, col, dcol in (("moved", 1, 4), ("posture", 3, 6), ("1 ulp", 2, 5)):
             print(
                 f"{label:14s} {name:9s} {int(np.sum(r[:, dcol] > 1e-9)):7d} {r[:, 0].mean():11.5f} "
                 f"{r[:, col].mean():9.5f} {int(np.sum(np.abs(r[:, col] - r[:, 0]) > 0.005)):13d}"
             )
+        print(
+            f"{label:14s} {'-pi short':9s} {int(np.sum(short[:, 2] > 1e-9)):7d} {short[:, 0].mean():11.5f} "
+            f"{short[:, 1].mean():9.5f} {int(np.sum(np.abs(short[:, 1] - short[:, 0]) > 0.005)):13d}"
+            f"   (on the {len(short)} rigs with such a joint)"
+        )
     return 0
 
 

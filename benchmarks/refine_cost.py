@@ -8,7 +8,9 @@ numba thread, per-sample minimum of ``--runs`` runs:
 
 * **stages**: each stage of ``erik._erik_pipeline.erik_solve`` without ``previous``,
   timed separately by a compiled replica that calls the kernel's own functions in the
-  kernel's order (``erik._erik_rescue.refine_and_rescue``): the pipeline (Algorithm 3),
+  kernel's order (``erik._erik_rescue.refine_and_rescue``; without ``erik_solve``'s entry
+  step, the kernels' turn and each posture angle's representative nearest its range, a
+  no-op on a preset's postures inside its limits): the pipeline (Algorithm 3),
   the refinement of its best, the sign seeds (above ``MIRROR_FRACTION`` × threshold)
   with the pair seeds after them (above ``PAIR_FRACTION`` × threshold; one stage, its
   share the sign seeds'), the random seeds (above ``RANDOM_FRACTION`` × threshold), the

@@ -196,7 +196,7 @@ def erik_solve(chain: Chain, lut: Lut, prm: KernelParams, s: Scratch, has_prev: 
     for k in range(n):
         # into the kernels' turn of each range (Chain.turn): the same poses, whichever
         # turn the limits were written in (docs/any-rig.md, "Limits written in another
-        # turn"); a range already starting in [−π, π) is left alone
+        # turn"); a range already starting in [−π − ε, π − ε) is left alone
         t = chain.turn[k]
         if t != 0.0:
             s.posture[k] -= t

@@ -227,11 +227,15 @@ def kernel_turns(lower: FloatArray) -> FloatArray:
     hi + 2πk], allow the same poses, and a solve must not depend on which of the two the
     user wrote (issue 12: a servo range of 0..270° against −90..180° is a different
     range, but [−0.5, 1.0] and [2π − 0.5, 2π + 1.0] are not). So the kernels work on the
-    range moved by whole turns t = 2π·m, m = ⌊(lo + π) / 2π⌋, whose lower limit lies in
-    [−π, π); the posture and the previous solution are moved by −t on the way in and the
-    solution by +t on the way out, then clamped into the user's own limits
+    range moved by whole turns t = 2π·m, m = ⌊(lo + π + ε) / 2π⌋ (ε = ``FULL_TURN_TOL``),
+    whose lower limit lies in [−π − ε, π − ε): the seam is kept ε below −π, where no one
+    writes a limit, so that a lower limit of −π written a hair short (a float32 −π, a
+    URDF's −3.1416) takes the turn of −π itself. The posture and the previous solution are
+    moved by −t on the way in and the solution by +t on the way out, then clamped into
+    the user's own limits
     (docs/any-rig.md, "Limits written in another turn"). A range whose lower limit
-    already lies in [−π, π) (every preset) gets t = 0 and is solved as before, bit for bit.
+    already lies in [−π − ε, π − ε) (every preset) gets t = 0 and is solved as before, bit
+    for bit.
 
         >>> import numpy as np
         >>> t = kernel_turns(np.array([-0.5, 2 * np.pi - 0.5, -3 * np.pi]))  # lower limits [rad]
@@ -240,7 +244,9 @@ def kernel_turns(lower: FloatArray) -> FloatArray:
     """
     lo = np.asarray(lower, dtype=np.float64)
     two_pi = 2.0 * math.pi
-    turns = two_pi * np.floor((lo + math.pi) / two_pi)
+    # the seam a hair below −π, not at it: −π is the commonest lower limit, and a
+    # float32 −π, a URDF's −3.1416 or −3.14159265359 must take the turn −π takes
+    turns = two_pi * np.floor((lo + math.pi + FULL_TURN_TOL) / two_pi)
     turns[turns == 0.0] = 0.0  # no −0.0
     return turns
 
@@ -318,15 +324,16 @@ def safe_angle(lo: float, hi: float, theta: float, cycle: bool) -> float:
     the paper reads, and then moved to its representative modulo 2π nearest the joint's
     own range (``nearest_turn``), so a twister whose limits lie outside (−π, π] (a servo
     range of 0..270°) is not pinned at a limit. Without ``cycle``, a joint whose range
-    reaches beyond [−π, π] also takes the representative nearest its range; a range
-    inside [−π, π] only clamps (the paper's SafeAngle, bit for bit).
+    reaches beyond [−π, π] by more than ``FULL_TURN_TOL`` also takes the representative
+    nearest its range; a range inside (also a float32 ±π, a URDF's ±3.1416) only clamps
+    (the paper's SafeAngle, bit for bit).
     docs/conventions.md §3.
     """
     if cycle:
         two_pi = 2.0 * math.pi
         theta = two_pi * (theta / two_pi - math.floor(theta / two_pi + 0.5))
         theta = nearest_turn(lo, hi, theta)
-    elif lo < -math.pi or hi > math.pi:
+    elif lo < -math.pi - FULL_TURN_TOL or hi > math.pi + FULL_TURN_TOL:
         theta = nearest_turn(lo, hi, theta)
     if theta < lo:
         return lo

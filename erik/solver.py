@@ -72,9 +72,10 @@ class Solver:
     """ERIK for one skeleton.
 
     Construction builds the ERIK Joint Model and every joint's LALUT once (§3.4.1), for
-    each range moved by the whole turns that start it in [−π, π)
-    (``erik.joint_model.kernel_turns``; ``joint_model``'s table angles are in that turn);
-    angles go in and come out in the skeleton's own.
+    each range moved by the whole turns that start it in [−π − ε, π − ε), ε = 10⁻⁴
+    (``erik.joint_model.kernel_turns``; ``joint_model``'s table angles are in that turn:
+    add ``kernel_turns(skeleton.lower)`` to read them in the skeleton's); angles go in and
+    come out in the skeleton's own.
 
     Args:
         skeleton: The chain to solve.
@@ -99,7 +100,7 @@ class Solver:
             raise SolverError(f"hyperparameters must be erik.Hyperparameters, got {type(hp).__name__}")
         self.skeleton = skeleton
         self.hyperparameters = hp
-        # the kernels work on each range moved by whole turns to start in [−π, π), so
+        # the kernels work on each range moved by whole turns to start near [−π, π), so
         # that a range written a turn away solves the same (erik.joint_model.kernel_turns)
         turn = kernel_turns(skeleton.lower)
         jm = build_joint_model(skeleton, hp.lalut_step, turn)

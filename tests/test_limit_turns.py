@@ -2,7 +2,7 @@
 
 A range [lo, hi] and the same range written k turns away, [lo + 2πk, hi + 2πk], allow
 the same poses. Before the kernels worked on each range moved by whole turns to start in
-[−π, π) (``erik.joint_model.kernel_turns``), the two solved differently:
+[−π − 10⁻⁴, π − 10⁻⁴) (``erik.joint_model.kernel_turns``), the two solved differently:
 ``benchmarks/limit_turns.py --rigs 300 --seed 4`` (random rigs, each joint moved by −1, 0
 or +1 turn) found 62 paper-mode answers that differed, 27 of them by more than 0.005 in
 combined error (205 and 8 with the defaults). Here the two must give the same solution,
@@ -73,8 +73,11 @@ def _pair(seed: int) -> tuple[Skeleton, Skeleton, np.ndarray, np.ndarray, np.nda
     return sk, moved, k, psi, t / np.linalg.norm(t)
 
 
-def test_kernel_turns_moves_every_lower_limit_into_minus_pi_pi() -> None:
-    """Whole turns only, and the moved lower limit in [−π, π) (0 where it already is)."""
+def test_kernel_turns_moves_every_lower_limit_to_just_below_minus_pi_pi() -> None:
+    """Whole turns only, and the moved lower limit in [−π − ε, π − ε), ε = 10⁻⁴ (0 where it
+    already is); a lower limit of −π written a hair short — a float32 −π, a URDF's
+    −3.1416 or −3.14159265359 — takes −π's turn (0), and so does π written 3.1416 or
+    3.14159 take π's (a review found the seam at −π itself: the commonest lower limit)."""
     rng = np.random.default_rng(3)
     lo = rng.uniform(-12, 12, 500)
     lo[:3] = (-math.pi, 0.0, math.pi)
@@ -82,9 +85,39 @@ def test_kernel_turns_moves_every_lower_limit_into_minus_pi_pi() -> None:
     m = t / TWO_PI
     assert np.all(np.abs(m - np.round(m)) < 1e-12)
     moved = lo - t
-    assert np.all(moved >= -math.pi) and np.all(moved < math.pi)
+    eps = 1e-4
+    assert np.all(moved >= -math.pi - eps - 1e-15) and np.all(moved < math.pi - eps)
     assert t[0] == 0.0 and t[1] == 0.0 and t[2] == TWO_PI
     assert not np.any(np.signbit(t[t == 0.0]))
+    near = np.array([-math.pi, float(-np.float32(math.pi)), -3.1416, -3.14159265359, -3.14, -math.pi + 1e-9])
+    assert np.all(kernel_turns(near) == 0.0)
+    assert np.all(kernel_turns(np.array([math.pi, 3.1416, 3.14159])) == TWO_PI)
+
+
+def test_a_lower_limit_of_minus_pi_written_a_hair_short_solves_as_minus_pi() -> None:
+    """A rig with lower limits of −π, the same with float32 −π (−π − 8.7·10⁻⁸): the same
+    turn, so no more apart than the nudge itself makes them. With the seam at −π, a review
+    measured 94 of 143 random rigs' answers apart by more than 10⁻⁵ rad and 7 by more than
+    0.005 in combined error (before the kernels' turns: 17 and 1)."""
+    rng = np.random.default_rng(4)
+    f32 = float(-np.float32(math.pi))
+    far = picked = 0
+    for seed in range(40):
+        base = random_rig(rng)
+        pick = (base.lower < -1.0) & (base.upper > -3.0) & (base.upper < math.pi - 1e-3)
+        lo = np.where(pick, -math.pi, base.lower)
+        hi = base.upper
+        a_sk = _rig(base, lo, hi, "pi")
+        b_sk = _rig(base, np.where(pick, f32, lo), hi, "f32")
+        psi = np.clip(rng.uniform(lo, hi), b_sk.lower, b_sk.upper)
+        t = rng.normal(size=4)
+        a = erik.Solver(a_sk).solve(t / np.linalg.norm(t), psi)
+        b = erik.Solver(b_sk).solve(t / np.linalg.norm(t), psi)
+        far += abs(a.error - b.error) > 0.005
+        picked += bool(np.any(pick))
+        assert np.array_equal(kernel_turns(a_sk.lower), kernel_turns(b_sk.lower)), seed
+    assert far <= 1
+    assert picked >= 15
 
 
 @pytest.mark.parametrize("hp", [{}, {"posture_refinement": False}], ids=["default", "paper"])
