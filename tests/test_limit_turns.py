@@ -4,8 +4,8 @@ A range [lo, hi] and the same range written k turns away, [lo + 2πk, hi + 2πk]
 the same poses. Before the kernels worked on each range moved by whole turns to start in
 [−π − 10⁻⁴, π − 10⁻⁴) (``erik.joint_model.kernel_turns``), the two solved differently:
 ``benchmarks/limit_turns.py --rigs 300 --seed 4`` (random rigs, each joint moved by −1, 0
-or +1 turn) found 62 paper-mode answers that differed, 27 of them by more than 0.005 in
-combined error (205 and 8 with the defaults). Here the two must give the same solution,
+or +1 turn) found 54 paper-mode answers that differed, 23 of them by more than 0.005 in
+combined error (206 and 11 with the defaults). Here the two must give the same solution,
 moved by the same turns.
 
 Exactly, not within a tolerance: the solver is sensitive to the last bit of its input (a
