@@ -232,8 +232,8 @@ def kernel_turns(lower: FloatArray) -> FloatArray:
     writes a limit, so that a lower limit of −π written a hair short (a float32 −π, a
     URDF's −3.1416) takes the turn of −π itself. The posture and the previous solution are
     moved by −t on the way in and the solution by +t on the way out, then clamped into
-    the user's own limits
-    (docs/any-rig.md, "Limits written in another turn"). A range whose lower limit
+    the user's own limits (docs/any-rig.md, "Limits written in another turn"). A range
+    whose lower limit
     already lies in [−π − ε, π − ε) (every preset) gets t = 0 and is solved as before, bit
     for bit.
 
