@@ -233,9 +233,8 @@ def kernel_turns(lower: FloatArray) -> FloatArray:
     URDF's −3.1416) takes the turn of −π itself. The posture and the previous solution are
     moved by −t on the way in and the solution by +t on the way out, then clamped into
     the user's own limits (docs/any-rig.md, "Limits written in another turn"). A range
-    whose lower limit
-    already lies in [−π − ε, π − ε) (every preset) gets t = 0 and is solved as before, bit
-    for bit.
+    whose lower limit already lies in [−π − ε, π − ε) (every preset) gets t = 0 and is
+    solved as before, bit for bit.
 
         >>> import numpy as np
         >>> t = kernel_turns(np.array([-0.5, 2 * np.pi - 0.5, -3 * np.pi]))  # lower limits [rad]
