@@ -43,29 +43,19 @@ from erik.skeleton import Joint, Skeleton
 SETTINGS = (("defaults", {}), ("rescue=False", {"rescue": False}), ("paper", {"posture_refinement": False}))
 
 
-def moved(sk: Skeleton, k: np.ndarray) -> Skeleton:
-    """``sk`` with joint j's range moved by k[j] whole turns."""
-    turn = 2.0 * math.pi * k
+def with_limits(sk: Skeleton, lower: np.ndarray, upper: np.ndarray) -> Skeleton:
+    """``sk`` with joint j's limits set to ``lower[j]``, ``upper[j]`` [rad]."""
     joints = [
-        Joint(j.name, j.axis, j.segment, j.min_angle + float(t), j.max_angle + float(t))
-        for j, t in zip(sk.joints, turn, strict=True)
+        Joint(j.name, j.axis, j.segment, float(lo), float(hi))
+        for j, lo, hi in zip(sk.joints, lower, upper, strict=True)
     ]
-    return Skeleton(joints, name=sk.name + "-moved", aim=sk.aim)
+    return Skeleton(joints, name=sk.name, aim=sk.aim)
 
 
 def apart(a: np.ndarray, b: np.ndarray) -> float:
     """Largest joint distance [rad] modulo 2π."""
     d = (np.asarray(a) - np.asarray(b) + math.pi) % (2.0 * math.pi) - math.pi
     return float(np.max(np.abs(d)))
-
-
-def with_lower(sk: Skeleton, pick: np.ndarray, lo: float) -> Skeleton:
-    """``sk`` with the lower limit of every joint in ``pick`` set to ``lo``."""
-    joints = [
-        Joint(j.name, j.axis, j.segment, lo if p else j.min_angle, j.max_angle)
-        for j, p in zip(sk.joints, pick, strict=True)
-    ]
-    return Skeleton(joints, name=sk.name, aim=sk.aim)
 
 
 def pi_short(args: argparse.Namespace, H: erik.Hyperparameters) -> list[tuple[float, float, float]]:
@@ -77,7 +67,8 @@ def pi_short(args: argparse.Namespace, H: erik.Hyperparameters) -> list[tuple[fl
         pick = (sk.lower < -1.0) & (sk.upper > -3.0) & (sk.upper < math.pi - 1e-3)
         if not np.any(pick):
             continue
-        a_sk, b_sk = with_lower(sk, pick, -math.pi), with_lower(sk, pick, f32)
+        a_sk = with_limits(sk, np.where(pick, -math.pi, sk.lower), sk.upper)
+        b_sk = with_limits(sk, np.where(pick, f32, sk.lower), sk.upper)
         psi = np.clip(smp.posture, b_sk.lower, b_sk.upper)
         a = erik.Solver(a_sk, H).solve(smp.target, psi)
         b = erik.Solver(b_sk, H).solve(smp.target, psi)
@@ -100,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
             sk = smp.skeleton
             k = rng.integers(-1, 2, size=sk.n_joints).astype(np.float64)
             a = erik.Solver(sk, H).solve(smp.target, smp.posture)
-            b = erik.Solver(moved(sk, k), H).solve(smp.target, smp.posture + 2.0 * math.pi * k)
+            turn = 2.0 * math.pi * k
+            b = erik.Solver(with_limits(sk, sk.lower + turn, sk.upper + turn), H).solve(smp.target, smp.posture + turn)
             nudge = smp.posture * (1.0 + 2.0**-52 * rng.choice([-1.0, 1.0], size=sk.n_joints))
             c = erik.Solver(sk, H).solve(smp.target, nudge)
             kp = rng.integers(-1, 2, size=sk.n_joints).astype(np.float64)
